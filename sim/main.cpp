@@ -332,11 +332,12 @@ int main(int argc, char **argv)
 		return 1;
 	}
 
-	Water water;
-	water.density_kg_m3 = sc.water_density_kg_m3;
-	Physics phys(robot, water);
+	World world;
+	world.water.density_kg_m3 = sc.water_density_kg_m3;
+	world.deep_depth_m = world.shallow_depth_m = sc.pool_depth_m;
+	Physics phys(robot, world);
 	phys.reset(sc.start_pos_m, sc.start_yaw_deg * M_PI / 180);
-	Sensors sensors(robot, water, (uint64_t)sc.seed);
+	Sensors sensors(robot, world, (uint64_t)sc.seed);
 	sensors.update(0, phys);
 
 	FILE *truth = std::fopen(o.truth.c_str(), "w");

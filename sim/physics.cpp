@@ -148,6 +148,7 @@ struct Leg {
 
 struct Physics::Impl {
 	db_robot robot;
+	World world_desc;
 	Water water;
 	dWorldID world = nullptr;
 	dBodyID body = nullptr;
@@ -280,12 +281,13 @@ void Physics::Impl::step_leg(unsigned i, double dt_s, const LegCommand &cmd, Vec
 	*moment_body = inv * m_sum;
 }
 
-Physics::Physics(const db_robot &robot, const Water &water) : impl_(std::make_unique<Impl>())
+Physics::Physics(const db_robot &robot, const World &world) : impl_(std::make_unique<Impl>())
 {
 	ode_init_once();
 	Impl &s = *impl_;
 	s.robot = robot;
-	s.water = water;
+	s.world_desc = world;
+	s.water = world.water;
 	s.world = dWorldCreate();
 	dWorldSetGravity(s.world, 0, 0, 0);
 	s.body = dBodyCreate(s.world);
@@ -445,5 +447,10 @@ double Physics::leg_bend_rad(unsigned i) const
 {
 	return i < DB_LEGS ? impl_->legs[i].bend_rad : 0.0;
 }
+
+// Interim: the drive faults and the supply voltage are accepted and not yet modelled.
+void Physics::set_drive_fault(unsigned, DriveFault, double) {}
+void Physics::set_supply_voltage(double) {}
+const World &Physics::world() const { return impl_->world_desc; }
 
 } // namespace db::sim

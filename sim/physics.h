@@ -14,15 +14,9 @@
 #include <memory>
 
 #include "db_robot.h"
+#include "world.h"
 
 namespace db::sim {
-
-struct Water {
-	double density_kg_m3 = 997.0;  // fresh water at 25 C; sea water about 1025
-	double gravity_m_s2 = 9.80665;
-	double atmospheric_pa = 101325.0;
-	double current_m_s[3] = {0, 0, 0}; // world frame
-};
 
 // What a leg drive is told each step (CiA 402 cyclic synchronous position).
 struct LegCommand {
@@ -38,6 +32,20 @@ struct LegState {
 	double torque_n_m = 0;         // motor torque applied this step (+ toward increasing angle)
 	double hydro_torque_n_m = 0;   // water load on the flipper about the hip (same sign convention)
 	double force_body_n[3] = {0, 0, 0}; // hydrodynamic force of this flipper on the body, body frame
+	// motor and gearbox model
+	double current_a = 0;          // motor winding current (sign of the torque), A
+	double supply_current_a = 0;   // drawn from the battery (>= 0, regeneration not returned), A
+	double temperature_c = 25;     // winding temperature
+	bool faulted = false;          // the drive tripped (over-temperature) or is dead
+	bool in_contact = false;       // the flipper touches the ground this step
+};
+
+// Faults a drive can be given (scripted by the scenario, sim/faults.h).
+enum class DriveFault {
+	None,
+	Dead,     // no torque, no answer: the power stage is gone (the leg is limp)
+	Stuck,    // the gearbox is jammed: the leg holds its angle whatever the torque
+	Overheat, // extra heat of `value` W into the winding until the drive trips
 };
 
 struct BodyState {
@@ -58,7 +66,7 @@ struct Forces {                // world frame, of the last step
 
 class Physics {
 public:
-	Physics(const db_robot &robot, const Water &water);
+	Physics(const db_robot &robot, const World &world);
 	~Physics();
 	Physics(const Physics &) = delete;
 	Physics &operator=(const Physics &) = delete;
@@ -79,6 +87,12 @@ public:
 	double time_s() const;
 	// Diagnostic: leg i's passive paddle bend (rad, same sense as the leg angle); 0 out of range.
 	double leg_bend_rad(unsigned i) const;
+
+	// Give leg i's drive a fault from now on (DriveFault::None clears it); value: Overheat's W.
+	void set_drive_fault(unsigned i, DriveFault f, double value = 0);
+	// The supply voltage the drives see (the battery's terminal voltage): limits their speed.
+	void set_supply_voltage(double v);
+	const World &world() const;
 
 private:
 	struct Impl;

@@ -20,8 +20,8 @@ constexpr double kWaterTemperature_c = 20.0;
 
 } // namespace
 
-Sensors::Sensors(const db_robot &robot, const Water &water, uint64_t seed)
-	: robot_(robot), water_(water), rng_(seed), imu_period_us_(period_us(robot.imu_rate_hz)),
+Sensors::Sensors(const db_robot &robot, const World &world, uint64_t seed)
+	: robot_(robot), water_(world.water), rng_(seed), imu_period_us_(period_us(robot.imu_rate_hz)),
 	  depth_period_us_(period_us(robot.depth_rate_hz))
 {
 }

@@ -18,7 +18,7 @@ namespace db::sim {
 
 class Sensors {
 public:
-	Sensors(const db_robot &robot, const Water &water, uint64_t seed);
+	Sensors(const db_robot &robot, const World &world, uint64_t seed);
 	// Sample whatever is due at t_us (call once per physics step, after Physics::step).
 	void update(uint64_t t_us, const Physics &p);
 	const hal_imu_sample &imu() const { return imu_; }

@@ -10,7 +10,7 @@ PYMAVLINK_VERSION=2.4.50
 
 debs=(
   build-essential pkg-config python3 python3-venv
-  libinih-dev libode-dev libopencv-dev libeigen3-dev
+  libinih-dev libode-dev libopencv-dev libopencv-contrib-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 

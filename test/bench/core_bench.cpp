@@ -26,7 +26,7 @@ db_robot load_robot()
 void BM_PhysicsStep(benchmark::State &state)
 {
 	db_robot robot = load_robot();
-	db::sim::Physics p(robot, db::sim::Water{});
+	db::sim::Physics p(robot, db::sim::World{});
 	double pos[3] = {0, 0, -2};
 	p.reset(pos, 0);
 	db::sim::LegCommand legs[DB_LEGS];

@@ -21,7 +21,7 @@ using db::sim::LegCommand;
 using db::sim::LegState;
 using db::sim::Physics;
 using db::sim::Sensors;
-using db::sim::Water;
+using db::sim::World;
 
 constexpr double kDt_s = 1e-3;
 constexpr double kPi = 3.14159265358979323846;
@@ -64,7 +64,7 @@ protected:
 				 << " (run the test from the repo root)";
 	}
 	db_robot robot_{};
-	Water water_{};
+	World water_{};
 };
 
 struct GaitResult {
@@ -75,7 +75,7 @@ struct GaitResult {
 };
 
 // Swim the tripod gait around offset_rad for seconds, averaging over the last avg_s.
-GaitResult swim(const db_robot &robot, const Water &water, double offset_rad, double depth_m,
+GaitResult swim(const db_robot &robot, const World &water, double offset_rad, double depth_m,
 		double seconds, double avg_s)
 {
 	Physics p(robot, water);
@@ -130,7 +130,7 @@ TEST_F(SimPhysics, NeutralRobotAtRestStaysPut)
 	p.specific_force_body(f);
 	EXPECT_NEAR(f[0], 0, 1e-9);
 	EXPECT_NEAR(f[1], 0, 1e-9);
-	EXPECT_NEAR(f[2], water_.gravity_m_s2, 1e-9) << "at rest the accelerometer reads +g up (x fwd, y left, z up)";
+	EXPECT_NEAR(f[2], water_.water.gravity_m_s2, 1e-9) << "at rest the accelerometer reads +g up (x fwd, y left, z up)";
 }
 
 TEST_F(SimPhysics, PositivelyBuoyantRobotFloatsAtTheSurface)
@@ -330,7 +330,7 @@ TEST_F(SimPhysics, SensorsSampleAtTheirRatesInFrdNed)
 	EXPECT_EQ(s.depth().timestamp_us, 980000u);
 
 	const hal_imu_sample &imu = s.imu();
-	const double g = water_.gravity_m_s2, sa = 5 * robot_.imu_accel_noise_m_s2;
+	const double g = water_.water.gravity_m_s2, sa = 5 * robot_.imu_accel_noise_m_s2;
 	EXPECT_NEAR(imu.accel_m_s2[0], 0, sa);
 	EXPECT_NEAR(imu.accel_m_s2[1], 0, sa);
 	EXPECT_NEAR(imu.accel_m_s2[2], -g, sa) << "FRD: -g on z at rest, level";
@@ -342,7 +342,7 @@ TEST_F(SimPhysics, SensorsSampleAtTheirRatesInFrdNed)
 	EXPECT_NEAR(imu.q_ned_frd[2], 0, 1e-9);
 	EXPECT_NEAR(imu.q_ned_frd[3], -std::sin(0.5 * yaw), 1e-9);
 
-	const double p_expect = water_.atmospheric_pa + water_.density_kg_m3 * g * 2.0;
+	const double p_expect = water_.water.atmospheric_pa + water_.water.density_kg_m3 * g * 2.0;
 	EXPECT_NEAR(s.depth().pressure_pa, p_expect, 5 * robot_.depth_noise_pa) << "pressure at 2 m";
 	EXPECT_DOUBLE_EQ(s.depth().temperature_c, 20.0);
 }
@@ -363,7 +363,7 @@ TEST_F(SimPhysics, ImuSeesNoseUpAsPositivePitch)
 	// The port is at the tail, which a nose-up robot holds deeper.
 	const double tail_depth_m = 2 - robot_.depth_sensor_m[0] * std::sin(pitch);
 	EXPECT_NEAR(s.depth().pressure_pa,
-		    water_.atmospheric_pa + water_.density_kg_m3 * water_.gravity_m_s2 * tail_depth_m,
+		    water_.water.atmospheric_pa + water_.water.density_kg_m3 * water_.water.gravity_m_s2 * tail_depth_m,
 		    5 * robot_.depth_noise_pa);
 }
 
