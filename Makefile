@@ -25,7 +25,8 @@ NPROC         := $(shell nproc 2>/dev/null || echo 2)
 
 TRIPLET := $(if $(CROSS_COMPILE),$(patsubst %-,%,$(CROSS_COMPILE)),host)
 TARGET  := $(TRIPLET)$(if $(SAN),-san)
-BUILD   := build/$(TARGET)
+# BUILD_DIR: a private output folder (e.g. for parallel work trees); default build/<target>.
+BUILD   := $(or $(BUILD_DIR),build/$(TARGET))
 GEN     := $(BUILD)/gen
 VENV    := build/venv
 
