@@ -20,6 +20,8 @@ struct loader {
 	const struct db_config_key *keys;
 	size_t nkeys;
 	void *out;
+	db_config_extra_fn extra;
+	void *extra_user;
 	int seen_line[DB_CONFIG_MAX_KEYS];
 	char *err;
 	bool failed;
@@ -206,6 +208,16 @@ static int handler(void *user, const char *section, const char *name, const char
 			fail(l, l->line, section, name, why, k->help);
 		return 1;
 	}
+	if (l->extra) {
+		char why[256] = "";
+		int rc = l->extra(l->extra_user, section, name, value, l->line, why, sizeof why);
+		if (rc > 0)
+			return 1;
+		if (rc < 0) {
+			fail(l, l->line, section, name, why, NULL);
+			return 1;
+		}
+	}
 	fail(l, l->line, section, name, "unknown key (misspelt, or in the wrong section?)", NULL);
 	return 1;
 }
@@ -213,7 +225,14 @@ static int handler(void *user, const char *section, const char *name, const char
 int db_config_load(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
 		   char *err)
 {
-	struct loader l = {.path = path, .keys = keys, .nkeys = nkeys, .out = out, .err = err};
+	return db_config_load_ext(path, keys, nkeys, out, NULL, NULL, err);
+}
+
+int db_config_load_ext(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
+		       db_config_extra_fn extra, void *user, char *err)
+{
+	struct loader l = {.path = path, .keys = keys, .nkeys = nkeys, .out = out, .extra = extra,
+			   .extra_user = user, .err = err};
 	err[0] = '\0';
 	if (nkeys > DB_CONFIG_MAX_KEYS) {
 		snprintf(err, DB_CONFIG_ERR_LEN, "%s: internal: key table too large", path);

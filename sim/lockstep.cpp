@@ -3,6 +3,7 @@
 
 #include <arpa/inet.h>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <netinet/in.h>
 #include <poll.h>
@@ -130,6 +131,7 @@ bool Lockstep::accept(bool control, bool vision, double timeout_s, std::string &
 		w.tick_us = SIM_WIRE_TICK_US;
 		w.vision_period_us = vision_period_us_;
 		w.relay_port = relay_port_;
+		std::snprintf(w.frame_ring, sizeof w.frame_ring, "%s", frame_ring_.c_str());
 		if (!send_msg(fd, &w, sizeof w, err)) {
 			close(fd);
 			continue;
@@ -184,6 +186,8 @@ bool Lockstep::control_exchange(sim_wire_step &step, ActResult &out, std::string
 		const uint8_t *p = buf_.data() + off;
 		if (rh.kind == SIM_WIRE_REC_CONSOLE) {
 			out.console.emplace_back((const char *)p, rh.length);
+		} else if (rh.kind == SIM_WIRE_REC_DATAGRAM && vision_fd_ >= 0 && link_cut_) {
+			dropped_by_cut_++;
 		} else if (rh.kind == SIM_WIRE_REC_DATAGRAM && vision_fd_ >= 0) {
 			// Loopback UDP to a bound socket: sendto queues it in the receiver or fails.
 			if (sendto(relay_fd_, p, rh.length, 0, (sockaddr *)&to, sizeof to) == rh.length) {
@@ -197,11 +201,25 @@ bool Lockstep::control_exchange(sim_wire_step &step, ActResult &out, std::string
 	return true;
 }
 
-bool Lockstep::vision_exchange(uint64_t t_us, VisionResult &out, std::string &err)
+void Lockstep::drop_vision()
+{
+	if (vision_fd_ >= 0)
+		close(vision_fd_);
+	vision_fd_ = -1;
+	sent_to_vision_ = 0;
+	// Datagrams it sent and the relay has not read yet would otherwise arrive out of the count.
+	uint8_t dg[HAL_LINK_MTU];
+	while (recv(relay_fd_, dg, sizeof dg, MSG_DONTWAIT) > 0)
+		;
+}
+
+bool Lockstep::vision_exchange(uint64_t t_us, uint64_t frame, VisionResult &out, std::string &err)
 {
 	sim_wire_vstep v{};
 	sim_wire_init(&v.h, SIM_WIRE_VSTEP, sizeof v);
 	v.time_us = t_us;
+	v.frame = frame;
+	v.frame_t_us = frame ? t_us : 0;
 	v.datagrams_sent = sent_to_vision_;
 	sent_to_vision_ = 0;
 	if (!send_msg(vision_fd_, &v, sizeof v, err) || !recv_msg(vision_fd_, kStepTimeoutS, err))
@@ -218,11 +236,15 @@ bool Lockstep::vision_exchange(uint64_t t_us, VisionResult &out, std::string &er
 			return err = "vision stack: announced datagrams did not arrive", false;
 		uint8_t dg[HAL_LINK_MTU];
 		ssize_t n = recv(relay_fd_, dg, sizeof dg, 0);
-		if (n > 0)
+		if (n > 0 && link_cut_)
+			dropped_by_cut_++;
+		else if (n > 0)
 			to_control_.emplace_back(dg, dg + n);
 	}
 	out.finished = d.finished != 0;
 	out.exit_status = d.exit_status;
+	out.frame = d.frame;
+	out.frame_checksum = d.frame_checksum;
 	return true;
 }
 

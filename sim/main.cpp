@@ -366,7 +366,7 @@ int main(int argc, char **argv)
 		//    commands reach the control stack with the next STEP.
 		if (ls.has_vision() && t_us % vision_period_us == 0 && !mission_finished) {
 			VisionResult vr;
-			if (!ls.vision_exchange(t_us, vr, err)) {
+			if (!ls.vision_exchange(t_us, 0, vr, err)) {
 				std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
 				exit_code = 1;
 				break;

@@ -15,6 +15,8 @@ LockstepClient::~LockstepClient()
 {
 	if (fd_ >= 0)
 		close(fd_);
+	if (ring_.base)
+		db_frame_ring_close(&ring_);
 }
 
 bool LockstepClient::connect(const std::string &path, uint16_t udp_port, std::string &err)
@@ -46,10 +48,18 @@ bool LockstepClient::connect(const std::string &path, uint16_t udp_port, std::st
 	}
 	relay_port_ = w.relay_port;
 	period_us_ = w.vision_period_us;
+	w.frame_ring[sizeof w.frame_ring - 1] = '\0';
+	if (w.frame_ring[0]) {
+		char e[DB_FRAME_RING_ERR_LEN];
+		if (db_frame_ring_open(&ring_, w.frame_ring, e)) {
+			err = std::string("camera: ") + e;
+			return false;
+		}
+	}
 	return true;
 }
 
-bool LockstepClient::next(uint64_t &time_us, uint32_t &datagrams, std::string &err)
+bool LockstepClient::next(uint64_t &time_us, uint32_t &datagrams, uint64_t &frame, std::string &err)
 {
 	uint8_t buf[SIM_WIRE_MAX_MSG];
 	long n;
@@ -69,10 +79,17 @@ bool LockstepClient::next(uint64_t &time_us, uint32_t &datagrams, std::string &e
 	std::memcpy(&v, buf, sizeof v);
 	time_us = v.time_us;
 	datagrams = v.datagrams_sent;
+	frame = v.frame;
 	return true;
 }
 
-bool LockstepClient::done(uint64_t time_us, uint32_t sent, bool finished, int exit_status, std::string &err)
+const uint8_t *LockstepClient::frame(uint64_t frame, db_frame_info &info) const
+{
+	return ring_.base ? db_frame_ring_peek(&ring_, frame, &info) : nullptr;
+}
+
+bool LockstepClient::done(uint64_t time_us, uint32_t sent, bool finished, int exit_status, uint64_t seen,
+			  uint64_t seen_checksum, std::string &err)
 {
 	sim_wire_vdone d{};
 	sim_wire_init(&d.h, SIM_WIRE_VDONE, sizeof d);
@@ -80,6 +97,8 @@ bool LockstepClient::done(uint64_t time_us, uint32_t sent, bool finished, int ex
 	d.datagrams_sent = sent;
 	d.finished = finished;
 	d.exit_status = exit_status;
+	d.frame = seen;
+	d.frame_checksum = seen_checksum;
 	if (send(fd_, &d, sizeof d, MSG_NOSIGNAL) != sizeof d) {
 		err = std::string("simulator: ") + std::strerror(errno);
 		return false;

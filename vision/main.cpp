@@ -197,9 +197,9 @@ int main(int argc, char **argv)
 			return 1;
 		}
 		link.set_target(INADDR_LOOPBACK, lc.relay_port());
-		uint64_t t_us;
+		uint64_t t_us, frame;
 		uint32_t incoming;
-		while (!g_stop && lc.next(t_us, incoming, err)) {
+		while (!g_stop && lc.next(t_us, incoming, frame, err)) {
 			// Read exactly what the simulator relayed: what we know is a function of sim time.
 			for (uint32_t i = 0; i < incoming; i++) {
 				if (!link.receive(10000, t_us)) {
@@ -210,7 +210,16 @@ int main(int argc, char **argv)
 			link.reset_sent();
 			if (!runner.finished())
 				act(link, runner, t_us, next_heartbeat_us);
-			if (!lc.done(t_us, link.sent(), runner.finished(), runner.status(), err))
+			// The camera frame of this step.  The trackers and the marker detector arrive with
+			// their issues; until then the frame is checked, so the simulator can prove the
+			// stream delivers exactly what it rendered.
+			uint64_t seen = 0, seen_sum = 0;
+			db_frame_info info;
+			if (const uint8_t *px = frame ? lc.frame(frame, info) : nullptr) {
+				seen = frame;
+				seen_sum = db_frame_checksum(px, (size_t)info.stride * info.height);
+			}
+			if (!lc.done(t_us, link.sent(), runner.finished(), runner.status(), seen, seen_sum, err))
 				break;
 		}
 		if (!lc.ended() && !g_stop) {

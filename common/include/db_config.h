@@ -49,6 +49,17 @@ struct db_config_key {
 int db_config_load(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
 		   char *err);
 
+/*
+ * A hook for keys the table does not hold, such as list entries that may repeat (a scenario's
+ * "fault = ..." lines).  Called with the key's line number; returns 1 when it took the key, 0 when
+ * the key is unknown to it too (the loader reports "unknown key"), or -1 with why (whylen bytes)
+ * saying what is wrong with the value.
+ */
+typedef int (*db_config_extra_fn)(void *user, const char *section, const char *name, const char *value,
+				  int line, char *why, size_t whylen);
+/* As db_config_load, offering keys the table does not hold to extra(user, ...) first. */
+int db_config_load_ext(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
+		       db_config_extra_fn extra, void *user, char *err);
 /* Parse one value as the loader would (used for defaults and by command-line overrides). */
 int db_config_parse_value(const struct db_config_key *key, const char *text, void *out, char *why,
 			  size_t whylen);

@@ -15,6 +15,9 @@
  *   (the client reads exactly that many before acting); a VDONE says how many the client sent to
  *   the sim's relay port (the sim reads exactly that many).  That count handshake makes the
  *   moment each command reaches the control stack a deterministic function of simulated time.
+ *   With a camera, the sim renders each frame into a shared-memory ring (db_frame_ring.h, named
+ *   in WELCOME), steps the vision stack at that frame's time and names the frame in the VSTEP;
+ *   it renders nothing more until VDONE (frame-lockstep), whose checksum proves what was seen.
  * Either side may send END; the sim sends it when the scenario is over.
  */
 #ifndef HAL_SIM_WIRE_H
@@ -35,7 +38,7 @@ extern "C" {
 #endif
 
 #define SIM_WIRE_MAGIC 0x44425357u /* "WSBD" */
-#define SIM_WIRE_VERSION 1
+#define SIM_WIRE_VERSION 2
 #define SIM_WIRE_MAX_MSG 16384     /* bytes, any message */
 #define SIM_WIRE_TICK_US 1000      /* the control tick the simulator steps */
 
@@ -74,6 +77,7 @@ struct sim_wire_welcome {
 	uint32_t vision_period_us; /* vision: the lockstep step it gets */
 	uint16_t relay_port;       /* vision: where the sim relays MAVLink to the robot */
 	uint16_t reserved[3];
+	char frame_ring[64];       /* vision: the camera's shared-memory ring, "" = no camera */
 };
 
 /* A variable tail of records follows STEP and ACT: datagrams and console lines. */
@@ -116,6 +120,8 @@ struct sim_wire_vstep {
 	uint64_t time_us;
 	uint32_t datagrams_sent; /* relayed to the client's UDP port since the last VSTEP */
 	uint32_t reserved;
+	uint64_t frame;          /* a new camera frame in the ring (1, 2, ...), 0 = none */
+	uint64_t frame_t_us;     /* the time it shows (== time_us) */
 };
 
 struct sim_wire_vdone {
@@ -125,6 +131,8 @@ struct sim_wire_vdone {
 	uint32_t finished;       /* 1: the client's job is done (a scripted mission ended) */
 	int32_t exit_status;     /* with finished: 0 success, else the reason it failed */
 	uint32_t reserved;
+	uint64_t frame;          /* the frame the client looked at, 0 = none */
+	uint64_t frame_checksum; /* db_frame_checksum() of its pixels as the client read them */
 };
 
 struct sim_wire_end {
