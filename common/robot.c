@@ -31,7 +31,9 @@ static const struct db_config_key keys[] = {
 	V("body", "angular_drag_n_m_s2", r.angular_drag_n_m_s2, 3, 0, 100, "N*m/(rad/s)^2 about x y z"),
 	D("flipper", "length_m", r.flipper_length_m, 0.01, 1, "m"),
 	D("flipper", "width_m", r.flipper_width_m, 0.01, 1, "m"),
-	D("flipper", "drag_coefficient", r.flipper_drag_coefficient, 0, 5, "normal-force Cd of the paddle"),
+	D("flipper", "drag_coefficient", r.flipper_drag_coefficient, 0, 5, "Cd of the paddle broadside"),
+	D("flipper", "lift_coefficient", r.flipper_lift_coefficient, 0, 5, "peak CL of the paddle (45 deg)"),
+	D("flipper", "skin_drag_coefficient", r.flipper_skin_drag_coefficient, 0, 1, "Cd of the paddle edge-on"),
 	D("flipper", "flex_rad_per_n", r.flipper_flex_rad_per_n, 0, 1, "rad of bend per N of normal load"),
 	D("flipper", "flex_max_rad", r.flipper_flex_max_rad, 0, 1.5, "rad"),
 	{"legs", "order", DB_CONFIG_STRING, OFF(order), sizeof((struct robot_file *)0)->order, 0, 0, NULL,
@@ -46,6 +48,19 @@ static const struct db_config_key keys[] = {
 	D("motor", "kp_n_m_rad", r.motor_kp_n_m_rad, 0, 1e4, "drive position gain, N*m/rad"),
 	D("motor", "kd_n_m_s_rad", r.motor_kd_n_m_s_rad, 0, 1e3, "drive damping, N*m*s/rad"),
 	D("motor", "leg_inertia_kg_m2", r.leg_inertia_kg_m2, 1e-6, 10, "about the hip, kg*m^2"),
+	D("motor", "gear_ratio", r.motor_gear_ratio, 1, 1e4, "motor turns per leg turn"),
+	D("motor", "torque_constant_n_m_a", r.motor_torque_constant_n_m_a, 1e-4, 10, "Kt, N*m/A (motor side)"),
+	D("motor", "winding_resistance_ohm", r.motor_winding_resistance_ohm, 1e-3, 100, "ohm at 25 C"),
+	D("motor", "gearbox_efficiency", r.motor_gearbox_efficiency, 0.05, 1, "0..1"),
+	D("motor", "idle_current_a", r.motor_idle_current_a, 0, 10, "A per enabled drive"),
+	D("motor", "supply_voltage_v", r.motor_supply_voltage_v, 1, 100, "V, nominal"),
+	D("motor", "winding_case_k_w", r.motor_winding_case_k_w, 1e-3, 100, "K/W"),
+	D("motor", "winding_heat_j_k", r.motor_winding_heat_j_k, 0.01, 1e4, "J/K"),
+	D("motor", "case_heat_j_k", r.motor_case_heat_j_k, 0.1, 1e5, "J/K"),
+	D("motor", "case_water_k_w", r.motor_case_water_k_w, 1e-3, 100, "K/W"),
+	D("motor", "case_air_k_w", r.motor_case_air_k_w, 1e-3, 1000, "K/W"),
+	D("motor", "max_winding_c", r.motor_max_winding_c, 30, 300, "trip temperature, C"),
+	D("motor", "reset_winding_c", r.motor_reset_winding_c, 0, 300, "re-enable below, C"),
 	D("sensors", "imu_rate_hz", r.imu_rate_hz, 1, 1000, "Hz"),
 	D("sensors", "imu_gyro_noise_rad_s", r.imu_gyro_noise_rad_s, 0, 1, "1-sigma, rad/s"),
 	D("sensors", "imu_accel_noise_m_s2", r.imu_accel_noise_m_s2, 0, 10, "1-sigma, m/s^2"),
@@ -93,6 +108,13 @@ int db_robot_load(const char *path, struct db_robot *robot, char *err)
 				return -EINVAL;
 			}
 		}
+	}
+	if (!(f.r.motor_reset_winding_c < f.r.motor_max_winding_c)) {
+		snprintf(err, DB_ROBOT_ERR_LEN,
+			 "%s: [motor] reset_winding_c: %g C must be below max_winding_c (%g C), or a "
+			 "tripped drive could never be re-enabled",
+			 path, f.r.motor_reset_winding_c, f.r.motor_max_winding_c);
+		return -EINVAL;
 	}
 	*robot = f.r;
 	return 0;

@@ -19,11 +19,14 @@
 #include <unistd.h>
 #include <vector>
 
+#include "db_frame_ring.h"
 #include "db_mav.h"
 #include "db_robot.h"
 #include "lockstep.h"
+#include "faults.h"
 #include "physics.h"
 #include "scenario.h"
+#include "sensor_config.h"
 #include "sensors.h"
 
 extern char **environ;
@@ -37,8 +40,8 @@ void on_signal(int) { g_stop = 1; }
 
 struct Options {
 	std::string scenario, robot = "config/aqua.ini", control_config = "config/control.ini";
-	std::string run_dir = "build/run/sim", socket, truth, bindir;
-	bool launch = false, no_vision = false, quiet = false;
+	std::string run_dir = "build/run/sim", socket, truth, bindir, camera, frame_ring;
+	bool launch = false, no_vision = false, no_camera = false, record = false, quiet = false;
 	double speed = 0;
 	long seed = -1;
 };
@@ -47,8 +50,9 @@ void usage(FILE *f)
 {
 	std::fprintf(f,
 		"usage: divebuddy-sim --scenario FILE [options]\n"
-		"The simulated Aqua robot: ODE physics and sensors in lockstep with divebuddy-control\n"
-		"(1 kHz, HAL sim backend) and divebuddy-vision (at the scenario's vision period).\n"
+		"The simulated Aqua robot: ODE physics, sensors, faults and a rendered underwater camera,\n"
+		"in lockstep with divebuddy-control (1 kHz, HAL sim backend) and divebuddy-vision (at\n"
+		"each camera frame, or at the scenario's vision period without a camera).\n"
 		"\n"
 		"  -S, --scenario FILE      scenario to run (config/scenarios/*.ini); required\n"
 		"  -r, --robot FILE         robot description (default config/aqua.ini)\n"
@@ -57,6 +61,11 @@ void usage(FILE *f)
 		"      --control-config F   control configuration for --launch (default config/control.ini)\n"
 		"      --bindir DIR         where the other programs are (default: beside this one)\n"
 		"      --no-vision          run without a vision stack (control only)\n"
+		"      --camera FILE        camera model (config/cameras/*.ini), overriding the scenario's\n"
+		"      --no-camera          render nothing, whatever the scenario says\n"
+		"      --record             write RUN_DIR/camera.avi and RUN_DIR/camera_truth.txt\n"
+		"      --frame-ring NAME    shared-memory name of the live frame ring (default\n"
+		"                           /divebuddy-frames-PID); readers: divebuddy-framegrab\n"
 		"  -x, --speed N            N x real time; 0 = as fast as possible (default 0)\n"
 		"  -d, --run-dir DIR        output folder (default build/run/sim)\n"
 		"  -s, --socket PATH        lockstep socket (default RUN_DIR/sim.sock)\n"
@@ -65,6 +74,24 @@ void usage(FILE *f)
 		"  -q, --quiet              no per-second status lines\n"
 		"  -h, --help               this text\n"
 		"\n"
+		"Scenario file (INI; docs/simulator.md has every key):\n"
+		"  [scenario] name seed max_time_s        [start] position_m attitude_deg\n"
+		"  [world] type = pool | open_water | beach, geometry, water_density_kg_m3, current_m_s,\n"
+		"          surge_*, attenuation_bgr_per_m, turbidity_per_m, backscatter_bgr, caustics\n"
+		"  [vision] mission period_s              [camera] model record      [sensors] file\n"
+		"  [diver] kick_hz kick_amplitude_deg gait, waypoint = t x y z [yaw_deg] (repeated)\n"
+		"  [cards] show = t duration DICTIONARY id [size_m] (repeated)\n"
+		"  [targets] target = name sphere|board x y z radius COLOUR (repeated)\n"
+		"  [faults] fault = t KIND [leg=FL..HR] [for=S] [value=V] (repeated); KIND is one of\n"
+		"          drive_dead drive_stuck drive_overheat encoder_glitch imu_frozen imu_nan\n"
+		"          imu_garbage pressure_stuck pressure_out_of_range leak battery_sag link_cut\n"
+		"          vision_kill\n"
+		"  [log] truth_rate_hz   [run] end_grace_s\n"
+		"  [expect] depth_m depth_tolerance_m settle_s min_forward_m surface_depth_m\n"
+		"           max_depth_m min_walk_m mission min_frames\n"
+		"\n"
+		"Outputs in RUN_DIR: truth.csv (ground truth), events.log (faults, checks), with\n"
+		"--record or [camera] record: camera.avi and camera_truth.txt (per-frame ground truth).\n"
 		"Same scenario and seed give a bit-identical ground-truth log at any speed.\n"
 		"Exit status: 0 the run went as the scenario expects, 1 it did not (or a runtime\n"
 		"error), 2 usage or configuration error.\n");
@@ -80,7 +107,8 @@ bool parse_double(const char *s, double &out)
 
 int parse_args(int argc, char **argv, Options &o)
 {
-	enum { OPT_CONTROL_CONFIG = 1000, OPT_BINDIR, OPT_NO_VISION, OPT_SEED };
+	enum { OPT_CONTROL_CONFIG = 1000, OPT_BINDIR, OPT_NO_VISION, OPT_SEED, OPT_CAMERA, OPT_NO_CAMERA,
+	       OPT_RECORD, OPT_FRAME_RING };
 	static const option opts[] = {
 		{"scenario", required_argument, nullptr, 'S'},
 		{"robot", required_argument, nullptr, 'r'},
@@ -88,6 +116,10 @@ int parse_args(int argc, char **argv, Options &o)
 		{"control-config", required_argument, nullptr, OPT_CONTROL_CONFIG},
 		{"bindir", required_argument, nullptr, OPT_BINDIR},
 		{"no-vision", no_argument, nullptr, OPT_NO_VISION},
+		{"camera", required_argument, nullptr, OPT_CAMERA},
+		{"no-camera", no_argument, nullptr, OPT_NO_CAMERA},
+		{"record", no_argument, nullptr, OPT_RECORD},
+		{"frame-ring", required_argument, nullptr, OPT_FRAME_RING},
 		{"speed", required_argument, nullptr, 'x'},
 		{"run-dir", required_argument, nullptr, 'd'},
 		{"socket", required_argument, nullptr, 's'},
@@ -107,6 +139,17 @@ int parse_args(int argc, char **argv, Options &o)
 		case OPT_CONTROL_CONFIG: o.control_config = optarg; break;
 		case OPT_BINDIR: o.bindir = optarg; break;
 		case OPT_NO_VISION: o.no_vision = true; break;
+		case OPT_CAMERA: o.camera = optarg; break;
+		case OPT_NO_CAMERA: o.no_camera = true; break;
+		case OPT_RECORD: o.record = true; break;
+		case OPT_FRAME_RING:
+			if (optarg[0] != '/' || std::strchr(optarg + 1, '/') || std::strlen(optarg) >= DB_FRAME_RING_NAME_MAX) {
+				std::fprintf(stderr, "divebuddy-sim: --frame-ring '%s': expected '/name' (one component, < %d characters)\n",
+					     optarg, DB_FRAME_RING_NAME_MAX);
+				return 2;
+			}
+			o.frame_ring = optarg;
+			break;
 		case 'x':
 			if (!parse_double(optarg, o.speed) || o.speed < 0 || o.speed > 1000) {
 				std::fprintf(stderr, "divebuddy-sim: --speed '%s': expected a number in [0, 1000] (0 = as fast as possible)\n", optarg);
@@ -223,18 +266,22 @@ void rotate(const double q[4], const double v[3], double out[3])
 // The verdict's inputs, gathered every tick from ground truth.
 struct Judge {
 	double target_m, tol_m;
-	double max_depth_m = 0, path_m = 0, forward_m = 0, final_depth_m = 0;
+	double max_depth_m = 0, path_m = 0, walk_m = 0, forward_m = 0, final_depth_m = 0;
 	double window_start_s = -1, best_window_s = 0, best_window_start_s = 0;
 	double last_xy[2] = {0, 0};
 	bool have_last = false;
 
-	void add(double t_s, const BodyState &b, const double start[3])
+	void add(double t_s, const BodyState &b, const double start[3], bool on_ground)
 	{
 		double depth = -b.pos_m[2];
 		max_depth_m = std::fmax(max_depth_m, depth);
 		final_depth_m = depth;
-		if (have_last)
-			path_m += std::hypot(b.pos_m[0] - last_xy[0], b.pos_m[1] - last_xy[1]);
+		if (have_last) {
+			double step = std::hypot(b.pos_m[0] - last_xy[0], b.pos_m[1] - last_xy[1]);
+			path_m += step;
+			if (on_ground)
+				walk_m += step;
+		}
 		last_xy[0] = b.pos_m[0];
 		last_xy[1] = b.pos_m[1];
 		have_last = true;
@@ -250,6 +297,32 @@ struct Judge {
 			window_start_s = -1;
 		}
 	}
+};
+
+// body -> world quaternion from roll, pitch, yaw (rad; z-y-x).
+void quat_from_rpy(double r, double p, double y, double q[4])
+{
+	double cr = std::cos(r / 2), sr = std::sin(r / 2), cp = std::cos(p / 2), sp = std::sin(p / 2);
+	double cy = std::cos(y / 2), sy = std::sin(y / 2);
+	q[0] = cr * cp * cy + sr * sp * sy;
+	q[1] = sr * cp * cy - cr * sp * sy;
+	q[2] = cr * sp * cy + sr * cp * sy;
+	q[3] = cr * cp * sy - sr * sp * cy;
+}
+
+// The time of camera frame k (k = 0, 1, ...), on the 1 ms tick grid.
+[[maybe_unused]] uint64_t frame_time_us(uint64_t k, double fps)
+{
+	return (uint64_t)std::floor(k * 1000.0 / fps + 1e-9) * 1000;
+}
+
+struct Camera { // TEMP until the renderer lands
+	struct { int width = 0, height = 0; double fps = 15; } model;
+	bool renderer = false;
+	db_frame_ring ring{-1, nullptr, 0, nullptr, {0}, false};
+	uint64_t count = 0, next_index = 0, seen_ok = 0, seen_bad = 0, last_checksum = 0;
+	double render_s = 0;
+	bool recording = false;
 };
 
 } // namespace
@@ -273,12 +346,19 @@ int main(int argc, char **argv)
 		std::fprintf(stderr, "divebuddy-sim: %s\n", rerr);
 		return 2;
 	}
-	bool want_vision = !o.no_vision;
-	if (o.launch && want_vision && access(sc.mission, R_OK)) {
-		std::fprintf(stderr, "divebuddy-sim: %s: [vision] mission: cannot read '%s': %s\n",
-			     o.scenario.c_str(), sc.mission, std::strerror(errno));
+	SensorConfig scfg;
+	if (!sensor_config_load(sc.sensors, robot, scfg, err)) {
+		std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
 		return 2;
 	}
+	bool want_vision = !o.no_vision && !sc.mission.empty();
+	if (o.launch && want_vision && access(sc.mission.c_str(), R_OK)) {
+		std::fprintf(stderr, "divebuddy-sim: %s: [vision] mission: cannot read '%s': %s\n",
+			     o.scenario.c_str(), sc.mission.c_str(), std::strerror(errno));
+		return 2;
+	}
+	Camera cam;
+	std::string camera_file;
 	if (!mkdir_p(o.run_dir)) {
 		std::fprintf(stderr, "divebuddy-sim: --run-dir %s: %s\n", o.run_dir.c_str(), std::strerror(errno));
 		return 2;
@@ -294,8 +374,19 @@ int main(int argc, char **argv)
 	std::signal(SIGTERM, on_signal);
 	std::signal(SIGPIPE, SIG_IGN);
 
+	const World &world = sc.world;
+	Physics phys(robot, world);
+	double q0[4];
+	quat_from_rpy(sc.start_rpy_deg[0] * M_PI / 180, sc.start_rpy_deg[1] * M_PI / 180,
+		      sc.start_rpy_deg[2] * M_PI / 180, q0);
+	phys.reset_pose(sc.start_pos_m, q0);
+	Sensors sensors(robot, world, scfg, (uint64_t)sc.seed);
+	FaultSchedule faults(sc.faults);
+
 	const uint32_t vision_period_us = (uint32_t)std::lround(sc.vision_period_s * 1e6);
 	Lockstep ls;
+	if (cam.ring.base)
+		ls.set_frame_ring(cam.ring.name);
 	if (!ls.open(o.socket, (uint64_t)sc.seed, vision_period_us, err)) {
 		std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
 		return 1;
@@ -332,44 +423,66 @@ int main(int argc, char **argv)
 		return 1;
 	}
 
-	World world;
-	world.water.density_kg_m3 = sc.water_density_kg_m3;
-	world.deep_depth_m = world.shallow_depth_m = sc.pool_depth_m;
-	Physics phys(robot, world);
-	phys.reset(sc.start_pos_m, sc.start_yaw_deg * M_PI / 180);
-	Sensors sensors(robot, world, (uint64_t)sc.seed);
-	sensors.update(0, phys);
-
 	FILE *truth = std::fopen(o.truth.c_str(), "w");
-	if (!truth) {
-		std::fprintf(stderr, "divebuddy-sim: %s: %s\n", o.truth.c_str(), std::strerror(errno));
+	std::string events_path = o.run_dir + "/events.log";
+	FILE *events = std::fopen(events_path.c_str(), "w");
+	if (!truth || !events) {
+		std::fprintf(stderr, "divebuddy-sim: %s: %s\n", (!truth ? o.truth : events_path).c_str(), std::strerror(errno));
 		ls.end(-EIO);
 		return 1;
 	}
 	std::fprintf(truth, "t_s,x_m,y_m,z_m,qw,qx,qy,qz,vx_m_s,vy_m_s,vz_m_s");
 	for (unsigned i = 0; i < DB_LEGS; i++)
 		std::fprintf(truth, ",leg_%s_rad", db_leg_name(i));
-	std::fprintf(truth, "\n");
+	for (unsigned i = 0; i < DB_LEGS; i++)
+		std::fprintf(truth, ",current_%s_a,temp_%s_c", db_leg_name(i), db_leg_name(i));
+	std::fprintf(truth, ",battery_v,submerged\n");
 	const uint64_t truth_period_us = (uint64_t)std::llround(1e6 / sc.truth_rate_hz);
+	auto event = [&](uint64_t t_us, const std::string &what) {
+		std::fprintf(events, "%.3f %s\n", t_us * 1e-6, what.c_str());
+		if (!o.quiet)
+			std::printf("[sim]     %7.2f s  %s\n", t_us * 1e-6, what.c_str());
+	};
 
-	Judge judge{sc.expect_depth_m, sc.expect_depth_tolerance_m};
+	sensors.update(0, phys);
+	Judge judge{sc.expect.depth_m, sc.expect.depth_tolerance_m};
 	LegCommand legs[DB_LEGS];
 	uint64_t t_us = 0, end_us = (uint64_t)(sc.max_time_s * 1e6);
-	bool mission_finished = false, timed_out = true;
+	bool mission_finished = false, timed_out = true, vision_killed = false;
 	int mission_status = -1;
 	double wall0 = now_wall_s();
 	int exit_code = 0;
-	const double lat0_deg = 13.19, lon0_deg = -59.64; // reference point: Barbados, Aqua's field trials
 
 	while (!g_stop) {
-		// 1. The vision stack, when its step is due: it sees telemetry up to now, and its
-		//    commands reach the control stack with the next STEP.
-		if (ls.has_vision() && t_us % vision_period_us == 0 && !mission_finished) {
+		// 0. Faults whose time has come, and what they do to the links between the stacks.
+		faults.apply(t_us, phys, sensors);
+		ls.set_link_cut(faults.link_cut(t_us));
+		if (faults.vision_kill_due(t_us) && ls.has_vision()) {
+			if (vision_pid > 0) {
+				kill(vision_pid, SIGKILL);
+				reap(vision_pid, 5);
+				vision_pid = -1;
+			}
+			ls.drop_vision();
+			vision_killed = true;
+		}
+		for (const std::string &e : faults.take_events())
+			event(t_us, e.substr(e.find(" s ") == std::string::npos ? 0 : e.find(" s ") + 3));
+
+		uint64_t frame = 0;
+		// 2. The vision stack at each frame (or its period without a camera): it sees
+		//    telemetry up to now, and its commands reach the control stack with the next STEP.
+		bool vision_due = cam.renderer ? frame != 0 : t_us % vision_period_us == 0;
+		if (ls.has_vision() && vision_due && !mission_finished) {
 			VisionResult vr;
-			if (!ls.vision_exchange(t_us, 0, vr, err)) {
+			if (!ls.vision_exchange(t_us, frame, vr, err)) {
 				std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
 				exit_code = 1;
 				break;
+			}
+			if (frame) {
+				bool ok = vr.frame == frame && vr.frame_checksum == cam.last_checksum;
+				(ok ? cam.seen_ok : cam.seen_bad)++;
 			}
 			if (vr.finished) {
 				mission_finished = true;
@@ -377,34 +490,17 @@ int main(int argc, char **argv)
 				uint64_t grace = t_us + (uint64_t)(sc.end_grace_s * 1e6);
 				if (grace < end_us)
 					end_us = grace;
+				event(t_us, "vision mission " + std::string(vr.exit_status ? "failed" : "completed"));
 			}
 		}
-		// 2. The control stack: sensors at t, its outputs back.
+
+		// 3. The control stack: sensors at t, its outputs back.
 		sim_wire_step step{};
 		step.time_us = t_us;
-		step.imu = sensors.imu();
-		step.imu_status = sensors.imu_ready() ? 0 : -EAGAIN;
-		step.depth = sensors.depth();
-		step.depth_status = sensors.depth_ready() ? 0 : -EAGAIN;
-		for (unsigned i = 0; i < DB_LEGS; i++) {
-			LegState l = phys.leg(i);
-			step.motor[i].angle_rad = l.angle_rad;
-			step.motor[i].velocity_rad_s = l.velocity_rad_s;
-			step.motor[i].current_a = 0;       // the motor model arrives with the simulator issue
-			step.motor[i].temperature_c = 25;
-			step.motor[i].status = legs[i].enabled ? HAL_MOTOR_ENABLED : HAL_MOTOR_DISABLED;
-			step.motor[i].timestamp_us = t_us;
-		}
-		BodyState b = phys.body();
-		// GPS antenna on the top plate: a fix only while the hull top is out of the water.
-		if (b.pos_m[2] + 0.5 * robot.size_m[2] > 0) {
-			step.gps.fix = HAL_GPS_FIX_3D;
-			step.gps.lat_deg = lat0_deg + b.pos_m[0] / 111320.0;
-			step.gps.lon_deg = lon0_deg - b.pos_m[1] / (111320.0 * std::cos(lat0_deg * M_PI / 180));
-			step.gps.hdop = 1.2;
-			step.gps.timestamp_us = t_us;
-		}
-		step.battery_v = 16.8;
+		bool enabled[DB_LEGS];
+		for (unsigned i = 0; i < DB_LEGS; i++)
+			enabled[i] = legs[i].enabled;
+		sensors.fill(step, enabled);
 		ActResult act;
 		if (!ls.control_exchange(step, act, err)) {
 			std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
@@ -421,12 +517,16 @@ int main(int argc, char **argv)
 			legs[i].torque_limit_n_m = act.act.motor[i].torque_limit_n_m;
 		}
 
-		// 3. Physics and sensors to t + 1 ms.
+		// 4. Physics and sensors to t + 1 ms; the drives run on what the battery gives.
+		phys.set_supply_voltage(sensors.battery_voltage());
 		phys.step(SIM_WIRE_TICK_US * 1e-6, legs);
 		t_us += SIM_WIRE_TICK_US;
 		sensors.update(t_us, phys);
-		b = phys.body();
-		judge.add(t_us * 1e-6, b, sc.start_pos_m);
+		BodyState b = phys.body();
+		bool on_ground = false;
+		for (unsigned i = 0; i < DB_LEGS; i++)
+			on_ground = on_ground || phys.leg(i).in_contact;
+		judge.add(t_us * 1e-6, b, sc.start_pos_m, on_ground);
 
 		if (t_us % truth_period_us == 0) {
 			std::fprintf(truth, "%.3f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g",
@@ -434,7 +534,11 @@ int main(int argc, char **argv)
 				     b.quat_wxyz[2], b.quat_wxyz[3], b.vel_m_s[0], b.vel_m_s[1], b.vel_m_s[2]);
 			for (unsigned i = 0; i < DB_LEGS; i++)
 				std::fprintf(truth, ",%.17g", phys.leg(i).angle_rad);
-			std::fprintf(truth, "\n");
+			for (unsigned i = 0; i < DB_LEGS; i++) {
+				LegState l = phys.leg(i);
+				std::fprintf(truth, ",%.17g,%.17g", l.current_a, l.temperature_c);
+			}
+			std::fprintf(truth, ",%.17g,%.17g\n", sensors.battery_voltage(), phys.forces().submerged_fraction);
 		}
 		if (!o.quiet && t_us % 1000000 == 0) {
 			double fwd[3] = {1, 0, 0}, up[3] = {0, 0, 1}, f[3], u[3];
@@ -443,9 +547,10 @@ int main(int argc, char **argv)
 			double pitch = std::atan2(f[2], std::hypot(f[0], f[1])) * 180 / M_PI;
 			double roll = std::atan2(-u[1], u[2]) * 180 / M_PI;
 			std::printf("[sim]     %7.2f s  depth %5.2f m  x %6.2f m  y %6.2f m  speed %4.2f m/s  "
-				    "pitch %5.1f deg  roll %5.1f deg\n",
+				    "pitch %5.1f deg  roll %5.1f deg  battery %5.2f V%s\n",
 				    t_us * 1e-6, -b.pos_m[2], b.pos_m[0], b.pos_m[1],
-				    std::hypot(b.vel_m_s[0], b.vel_m_s[1]), pitch, roll);
+				    std::hypot(b.vel_m_s[0], b.vel_m_s[1]), pitch, roll, sensors.battery_voltage(),
+				    cam.renderer ? ("  frames " + std::to_string(cam.count)).c_str() : "");
 			std::fflush(stdout);
 		}
 		if (o.speed > 0) {
@@ -454,7 +559,7 @@ int main(int argc, char **argv)
 				usleep((useconds_t)(ahead * 1e6));
 		}
 		if (t_us >= end_us) {
-			timed_out = !mission_finished && want_vision;
+			timed_out = !mission_finished && want_vision && !vision_killed;
 			break;
 		}
 	}
@@ -465,40 +570,73 @@ int main(int argc, char **argv)
 	double wall = now_wall_s() - wall0;
 
 	std::printf("[sim] summary: %s, %.1f s simulated in %.1f s (x%.0f), max depth %.2f m, distance %.2f m "
-		    "(forward %.2f m), final depth %.2f m\n",
-		    sc.name, t_us * 1e-6, wall, wall > 0 ? t_us * 1e-6 / wall : 0, judge.max_depth_m,
-		    judge.path_m, judge.forward_m, judge.final_depth_m);
+		    "(forward %.2f m, walked %.2f m), final depth %.2f m\n",
+		    sc.name.c_str(), t_us * 1e-6, wall, wall > 0 ? t_us * 1e-6 / wall : 0, judge.max_depth_m,
+		    judge.path_m, judge.forward_m, judge.walk_m, judge.final_depth_m);
+	if (cam.renderer)
+		std::printf("[sim] camera: %" PRIu64 " frames of %dx%d (%.1f ms each to render), %" PRIu64
+			    " seen by the vision stack intact, %" PRIu64 " not%s\n",
+			    cam.count, cam.model.width, cam.model.height, cam.count ? 1e3 * cam.render_s / cam.count : 0,
+			    cam.seen_ok, cam.seen_bad, cam.recording ? "; recorded to camera.avi" : "");
 	if (g_stop) {
 		std::printf("[sim] interrupted\n");
+		std::fclose(events);
 		return 1;
 	}
-	if (!o.launch)
+	if (!o.launch) {
+		std::fclose(events);
 		return exit_code;
+	}
 
 	bool ok = exit_code == 0;
+	const Expect &x = sc.expect;
 	auto check = [&](bool pass, const std::string &what) {
 		std::printf("[sim] check %-52s %s\n", what.c_str(), pass ? "ok" : "FAILED");
+		std::fprintf(events, "check %s %s\n", what.c_str(), pass ? "ok" : "FAILED");
 		ok = ok && pass;
 	};
-	char buf[160];
-	std::snprintf(buf, sizeof buf, "depth %.2f +/- %.2f m held %.1f s (held %.1f s from %.1f s)",
-		      sc.expect_depth_m, sc.expect_depth_tolerance_m, sc.expect_settle_s, judge.best_window_s,
-		      judge.best_window_start_s);
-	check(judge.best_window_s >= sc.expect_settle_s, buf);
-	std::snprintf(buf, sizeof buf, "forward >= %.2f m (%.2f m)", sc.expect_min_forward_m, judge.forward_m);
-	check(judge.forward_m >= sc.expect_min_forward_m, buf);
-	std::snprintf(buf, sizeof buf, "surfaced: final depth <= %.2f m (%.2f m)", sc.expect_surface_depth_m,
-		      judge.final_depth_m);
-	check(judge.final_depth_m <= sc.expect_surface_depth_m, buf);
-	if (want_vision) {
+	char buf[200];
+	if (x.hold_depth) {
+		std::snprintf(buf, sizeof buf, "depth %.2f +/- %.2f m held %.1f s (held %.1f s from %.1f s)", x.depth_m,
+			      x.depth_tolerance_m, x.settle_s, judge.best_window_s, judge.best_window_start_s);
+		check(judge.best_window_s >= x.settle_s, buf);
+	}
+	if (x.check_forward) {
+		std::snprintf(buf, sizeof buf, "forward >= %.2f m (%.2f m)", x.min_forward_m, judge.forward_m);
+		check(judge.forward_m >= x.min_forward_m, buf);
+	}
+	if (x.check_walk) {
+		std::snprintf(buf, sizeof buf, "walked >= %.2f m (%.2f m)", x.min_walk_m, judge.walk_m);
+		check(judge.walk_m >= x.min_walk_m, buf);
+	}
+	if (x.check_max_depth) {
+		std::snprintf(buf, sizeof buf, "never deeper than %.2f m (%.2f m)", x.max_depth_m, judge.max_depth_m);
+		check(judge.max_depth_m <= x.max_depth_m, buf);
+	}
+	if (x.check_surface) {
+		std::snprintf(buf, sizeof buf, "surfaced: final depth <= %.2f m (%.2f m)", x.surface_depth_m,
+			      judge.final_depth_m);
+		check(judge.final_depth_m <= x.surface_depth_m, buf);
+	}
+	if (want_vision && x.mission == Expect::Mission::Completes) {
 		check(mission_finished && mission_status == 0 && !timed_out,
 		      mission_finished ? "vision mission completed" : "vision mission completed (timed out)");
 		std::snprintf(buf, sizeof buf, "vision stack exited cleanly (status %d)", vision_rc);
 		check(vision_rc == 0, buf);
+	} else if (want_vision && x.mission == Expect::Mission::Fails) {
+		check(mission_finished && mission_status != 0, "vision mission failed, as expected");
+	}
+	if (x.min_frames >= 0 && cam.renderer) {
+		std::snprintf(buf, sizeof buf, "camera frames seen intact >= %ld (%" PRIu64 ", %" PRIu64 " bad)",
+			      x.min_frames, cam.seen_ok, cam.seen_bad);
+		check(cam.seen_ok >= (uint64_t)x.min_frames && cam.seen_bad == 0, buf);
 	}
 	std::snprintf(buf, sizeof buf, "control stack exited cleanly (status %d)", control_rc);
 	check(control_rc == 0, buf);
-	std::printf("[sim] %s (relayed %" PRIu64 " datagrams to control, %" PRIu64 " to vision; truth log %s)\n",
-		    ok ? "PASS" : "FAIL", ls.relayed_to_control(), ls.relayed_to_vision(), o.truth.c_str());
+	std::printf("[sim] %s (relayed %" PRIu64 " datagrams to control, %" PRIu64 " to vision, %" PRIu64
+		    " dropped by link cuts; truth log %s)\n",
+		    ok ? "PASS" : "FAIL", ls.relayed_to_control(), ls.relayed_to_vision(), ls.dropped_by_cut(),
+		    o.truth.c_str());
+	std::fclose(events);
 	return ok ? 0 : 1;
 }

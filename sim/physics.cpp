@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 //
-// The robot in open water on ODE: one rigid body (the hull) driven by forces we compute here, and
-// six 1-DOF legs integrated alongside it.  There is no collision geometry: no floor, no walls.
+// The robot in the world on ODE: one rigid body (the hull) driven by forces we compute here, and
+// six 1-DOF legs integrated alongside it with their motors.  No ODE collision geometry: the ground
+// (World::ground_z) and the pool walls are penalty contacts computed here.
 //
-// Models and their limits (issue 2: "buoyancy, drag, a simple per-flipper thrust"):
+// Models and their limits:
 //
 //  * Weight: m*g at the centre of mass.  ODE's own gravity is off for the body, because every
 //    force we apply goes through the added-mass scaling below, and weight must be scaled with the
@@ -16,51 +17,89 @@
 //    ratio*m*g at cob_m exactly, so a cob above the centre of mass rights the robot.  At the
 //    surface, the deeper cells carry more, which gives the waterplane's (metacentric) righting
 //    moment that a single point at cob_m would miss.  The hull's submerged fraction is the mean
-//    over cells.  Exact for a level box; for a tilted one an approximation that is continuous in
-//    position and attitude.  Limits: within a cell the centre of buoyancy does not move with the
-//    waterline; the flippers and legs displace nothing; no waves, no surface suction.
+//    over cells; out of the water (on the beach) it is 0 and so is every water force on the hull.
+//    Limits: within a cell the centre of buoyancy does not move with the waterline; the flippers
+//    and legs displace nothing; no waves, no surface suction.
 //
 //  * Wave-making damping at the surface: a hull that pierces the waterline radiates waves when it
-//    heaves, pitches or rolls, which damps its bobbing far more than the quadratic drag does at
-//    small amplitude (that one vanishes with the speed, and left alone a floating hull bobs for
-//    minutes).  Modelled per cell as a linear force on the cell's vertical speed; the total
-//    c = 2*zeta*sqrt(k*M) with k = rho*g*L*W the waterplane stiffness and M = m + Ma_z gives the
-//    heave mode a damping ratio zeta (and pitch and roll about the same).  A cell's share fades in
-//    over a few mm as the waterline reaches its top or bottom, so the force stays continuous.
-//    Limits: no frequency dependence, no wave forces, no radiated wave field.
+//    heaves, pitches or rolls.  Modelled per cell as a linear force on the cell's vertical speed;
+//    the total c = 2*zeta*sqrt(k*M) with k = rho*g*L*W the waterplane stiffness and M = m + Ma_z
+//    gives the heave mode a damping ratio zeta.  A cell's share fades in over a few mm as the
+//    waterline reaches its top or bottom.  Limits: no frequency dependence, no wave forces.
 //
-//  * Hull drag: quadratic per body axis on the velocity relative to the water,
-//    F_i = -0.5*rho*Cd_i*A_i*|v_i|*v_i with the box's frontal areas, at the centre of mass, times
-//    the submerged fraction.  Rotational damping tau_i = -c_i*w_i*|w_i| on body rates, also times
-//    the submerged fraction.  Limits: no lift, no cross-coupling, no linear (skin friction) term.
+//  * Water velocity: World::flow(t, p) (current + surge).  Hull drag uses the velocity relative to
+//    the flow at the centre of mass, each flipper the one relative to the flow at its hip.  An
+//    accelerating flow (surge) also pushes the hull with the Froude-Krylov and added-mass force
+//    (rho*V + Ma_i) * du/dt per body axis (du/dt by finite difference over the step), so that a
+//    neutral body in a uniform oscillating flow moves with the water (Morison's equation, inertia
+//    term; J. N. Newman, Marine Hydrodynamics, MIT Press 1977, sec. 4.13).
+//
+//  * Hull drag: quadratic per body axis on the relative velocity, F_i = -0.5*rho*Cd_i*A_i*|v_i|*v_i
+//    with the box's frontal areas, at the centre of mass, times the submerged fraction.
+//    Rotational damping tau_i = -c_i*w_i*|w_i| on body rates, also times the submerged fraction.
+//    Limits: no lift, no cross-coupling, no skin-friction term, no air drag.
 //
 //  * Added mass and inertia (ODE has no added-mass matrix): the sum of every external force and
 //    torque is taken into the body frame and each axis is scaled by m/(m + f*Ma_i) (torque by
 //    I_i/(I_i + f*Ia_i)), f the submerged fraction, before ODE integrates it with the dry mass.
-//    For a free body with a diagonal added-mass matrix this is exact for the translational and
-//    rotational accelerations, neglecting the Munk moment and the added-mass Coriolis terms (and
-//    ODE's gyroscopic term uses the dry inertia only).  It is unconditionally stable, unlike an
-//    explicit -Ma*a fed back from the previous step (unstable whenever Ma > m).
+//    Exact for a free body with a diagonal added-mass matrix, neglecting the Munk moment and the
+//    added-mass Coriolis terms.  Unconditionally stable, unlike an explicit -Ma*a feedback.
+//
+//  * Flipper hydrodynamics: quasi-steady flat plate, single point at the centre of pressure
+//    (kCopFraction of the length along the bent paddle).  v is the point's velocity relative to
+//    the water (hull motion, leg rotation, flow at the hip), split into v_d along the paddle and
+//    v_n along its normal (the spanwise part is ignored: cross-flow principle); U^2 = v_d^2 + v_n^2
+//    and the angle of attack a = atan(|v_n| / |v_d|).  Lift (perpendicular to the relative flow,
+//    in the plate's plane of motion) and drag (along it) use the flat-plate form of Wang, Birch &
+//    Dickinson, J. Exp. Biol. 207:449-460 (2004):
+//        CL = CLmax * sin(2a),   CD = CD0 + (CD90 - CD0) * sin^2(a),
+//    with CD90 = [flipper] drag_coefficient (Georgiades' 1.12), CLmax = lift_coefficient,
+//    CD0 = skin_drag_coefficient.  In the paddle's own axes this is, with K = 0.5*rho*A,
+//        F_n = -K * v_n * (2*CLmax*v_d^2 + CD*U^2) / U,   F_d = K * v_d * (2*CLmax*v_n^2 - CD*U^2) / U,
+//    no trigonometry.  Thrust comes from the oscillation two ways: the lift of a paddle that
+//    moves across the oncoming flow tilts forward (leading-edge suction, the Knoller-Betz effect),
+//    and the paddle bends passively with its normal load, beta = clamp(flex*F_n, +-flex_max)
+//    through a first-order lag, which tilts the normal force forward.  A paddle held still in a
+//    flow only drags.  The gait's offset turns the mean thrust direction, which steers.  Limits:
+//    no added mass of the paddle, no wake capture or other unsteady effects, no stall delay, no
+//    shielding between flippers or by the hull; the bend rate does not add to the velocity.  Out
+//    of the water the paddle is unloaded (a ramp over its width).
 //
 //  * Legs: a rotor about the body's lateral axis at each hip; angle 0 = flipper back, +pi/2 =
-//    down (so positive angle is a rotation about body -y).  Not an ODE joint: the leg's own state
-//    is integrated here with substeps.  The drive is a PD position loop with velocity feed-forward,
-//    clamped in torque and speed; a disabled drive gives no torque.  The PD (and the water's
-//    damping of the leg) is integrated implicitly, so the stiff drive (kp/J = 40000 /s^2) is
-//    stable at any step; the setpoint is held over the step.  The leg's inertia is not fed back to
-//    the hull (its reaction, J*theta_ddot, is small next to the water's load).  Torques in
-//    LegState are in the leg angle's sense (+ drives the angle up, toward down): the hydro torque
-//    is r*F_n = -(r*d x F)_y in body axes.  Both are means over the step's substeps.
+//    down.  Not an ODE joint: the leg's state is integrated here in kLegSubsteps with the hull's
+//    state frozen over the step.  The drive is a PD position loop with velocity feed-forward,
+//    integrated implicitly (so the stiff loop and the water's and ground's damping are stable),
+//    clamped by the command's and the robot's torque limit, by the motor's voltage (below) and by
+//    the drive's speed limit.  The leg's inertia is not fed back to the hull.  Torques in LegState
+//    are in the leg angle's sense and are means over the step's substeps.
 //
-//  * Flipper: a quasi-steady flat plate, normal force only, at the centre of pressure 0.6*L along
-//    the paddle: F = -0.5*rho*Cd*A*(v.n)|v.n| * n with v the centre of pressure's velocity relative
-//    to the water.  The paddle bends passively in the direction of its load, beta =
-//    clamp(flex*F_n, +-flex_max) (F_n the force along n), which tilts n: that tilt is the only
-//    source of thrust, so a rigid paddle oscillating symmetrically gives zero mean thrust, as it
-//    should.  The bend follows its static value through a first-order lag (a stand-in for the
-//    paddle's own bending dynamics, and what keeps the load <-> bend loop stable).  Limits: no
-//    lift, no added mass of the paddle, no unsteady wake effects, no shielding between flippers or
-//    by the hull; the bend rate does not add to the paddle's velocity.
+//  * Motor and gearbox, per leg (DC motor equations; a brushless motor with its commutation is
+//    the same at this level): leg torque tau = eta*N*Kt*I, winding voltage V_m = R(T)*I +
+//    Ke*N*w (Ke = Kt in SI units), |V_m| <= supply voltage.  So the torque a drive can give at leg
+//    speed w lies in [(-V - Ke*N*w), (V - Ke*N*w)] * eta*N*Kt/R (the no-load speed V/(Ke*N) falls
+//    with the battery), and in +-min(command limit, max_torque).  The gearbox efficiency is used
+//    both ways (no separate back-driving efficiency).  Current = tau / (Kt*N*eta); the supply
+//    current is max(0, V_m*I)/V (no regeneration) plus idle_current_a while enabled.  Heat: copper
+//    loss I^2*R(T), R(T) = R25*(1 + 0.00393*(T - 25)), into a two-node thermal model winding ->
+//    case -> ambient (the water's temperature; the case's resistance to it blends between water
+//    and air with the hull's submerged fraction).  At max_winding_c the drive trips (faulted, no
+//    torque); it is re-armed when the command is disabled while the winding is below
+//    reset_winding_c.  Faults: Dead = no torque, faulted; Stuck = the leg is held still whatever
+//    the torque (the loop saturates against it, and heats); Overheat = extra W into the winding
+//    while the drive is not tripped.  Limits: no inductance, no iron or gearbox losses, no
+//    cogging, no gearbox backlash or compliance, a single ambient temperature.
+//
+//  * Ground and walls: penalty contacts at the hull box's 8 corners (once per step) and at two
+//    points of each flipper, mid-length and tip (every leg substep).  Normal force
+//    max(0, k*depth - c*v_n) along the ground's normal (from World::ground_z, its slope by finite
+//    difference under the hull); friction is an elastic-Coulomb (stick-slip) model: a tangential
+//    spring-damper to an anchor laid down at touch-down, capped at mu*F_n, the anchor dragged along
+//    while sliding, so a robot standing on a slope stays put (static friction) and a sliding one
+//    feels mu*F_n.  mu = World::ground_friction.  Flipper contacts act on the hull and, by their
+//    moment about the hip, on the leg, so legs pushing on the ground lift and walk the robot.  Pool
+//    walls: frictionless penalty planes up to kWallTop_m.  Skipped when nothing can reach the
+//    ground or a wall.  Limits: point contacts only (an edge or face resting is carried by its
+//    corners), the flipper's bend ignores ground loads, no sinking into sand, no hull-leg contact.
 //
 // Everything is deterministic: fixed substep counts, no threads, no randomness.
 #include "physics.h"
@@ -90,6 +129,23 @@ constexpr double kSurfaceHeaveZeta = 0.2;
 // tunable: height over which a cell's surface damping fades in as the waterline nears its top or
 // bottom (keeps the force continuous).
 constexpr double kSurfaceFade_m = 0.005;
+// tunable: contact stiffness and damping per contact point, normal and tangential.  Four corners
+// carry a 17 kg hull with 2 mm of sink, and its bounce (about 11 Hz, damping ratio ~0.5) is
+// resolved by the 1 ms step (omega*dt = 0.07).
+constexpr double kContactStiffness_n_m = 20000;
+constexpr double kContactDamping_n_s_m = 300;
+// tunable: penetration beyond which the contact force grows no more (bounds the force on a point
+// that starts inside the ground).
+constexpr double kContactMaxDepth_m = 0.05;
+// tunable: pool walls stop contact points up to this height above the water (the deck).
+constexpr double kWallTop_m = 0.5;
+// Copper's temperature coefficient of resistance (at 20-25 C), 1/K.
+constexpr double kCopperTempco_per_k = 0.00393;
+constexpr double kResistanceRef_c = 25;
+
+constexpr int kHullPoints = 8;
+constexpr int kLegPoints = 2;
+constexpr double kLegPointFraction[kLegPoints] = {0.5, 1.0}; // of the paddle's length
 
 struct Vec3 {
 	double x, y, z;
@@ -125,6 +181,14 @@ Vec3 to_body(const dReal *R, Vec3 w)
 
 double clamp(double v, double lo, double hi) { return std::min(std::max(v, lo), hi); }
 
+Vec3 flow_at(const World &w, double t_s, Vec3 p)
+{
+	const double pp[3] = {p.x, p.y, p.z};
+	double u[3];
+	w.flow(t_s, pp, u);
+	return vec(u);
+}
+
 // ODE's global state: once per process, and never dCloseODE (other Physics objects may live on;
 // the process exit reclaims it).  A function-local static is initialised thread-safely.
 void ode_init_once()
@@ -136,12 +200,86 @@ void ode_init_once()
 	(void)done;
 }
 
+// A contact point's friction anchor on the ground (world); inactive while not touching.
+struct Anchor {
+	bool active = false;
+	Vec3 p{0, 0, 0};
+};
+
+// The ground and walls near the robot this step.
+struct Ground {
+	const World *world = nullptr;
+	bool near = false;  // anything within reach at all (else every contact is skipped)
+	Vec3 normal{0, 0, 1}; // the ground's unit normal under the hull
+	double mu = 0;
+	bool walls = false; // pool walls, at x0 .. x1, y0 .. y1
+	double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+};
+
+// Contact force (world) on a point at p moving at v (world).  *ground_touch: it touches the
+// ground (friction anchored); *touch: the ground or a wall.
+Vec3 contact_force(const Ground &g, Vec3 p, Vec3 v, Anchor &a, bool *ground_touch, bool *touch)
+{
+	constexpr double k = kContactStiffness_n_m, c = kContactDamping_n_s_m;
+	Vec3 f{0, 0, 0};
+	*ground_touch = false;
+	// A point placed deep inside the ground (a bad start pose) is pushed out, not shot out.
+	const double depth = std::min((g.world->ground_z(p.x, p.y) - p.z) * g.normal.z, kContactMaxDepth_m);
+	if (depth > 0) {
+		const Vec3 N = g.normal;
+		const double vn = dot(v, N);
+		const double fn = std::max(0.0, k * depth - c * vn);
+		if (!a.active) {
+			a.active = true;
+			a.p = p;
+		}
+		Vec3 sl = p - a.p;
+		sl = sl - dot(sl, N) * N;
+		const Vec3 vt = v - vn * N;
+		Vec3 ft = (-k) * sl - c * vt;
+		const double ft_n = std::sqrt(dot(ft, ft)), lim = g.mu * fn;
+		if (ft_n > lim) {
+			ft = (lim / ft_n) * ft;
+			a.p = p + (1.0 / k) * ft; // slide: the spring alone now carries the limit
+		}
+		f = fn * N + ft;
+		*ground_touch = *touch = true;
+	} else {
+		a.active = false;
+	}
+	if (g.walls && p.z < kWallTop_m) {
+		if (p.x < g.x0)
+			f.x += std::max(0.0, k * (g.x0 - p.x) - c * v.x), *touch = true;
+		if (p.x > g.x1)
+			f.x -= std::max(0.0, k * (p.x - g.x1) + c * v.x), *touch = true;
+		if (p.y < g.y0)
+			f.y += std::max(0.0, k * (g.y0 - p.y) - c * v.y), *touch = true;
+		if (p.y > g.y1)
+			f.y -= std::max(0.0, k * (p.y - g.y1) + c * v.y), *touch = true;
+	}
+	return f;
+}
+
 struct Leg {
 	double angle_rad = 0, velocity_rad_s = 0;
 	double bend_rad = 0; // passive flex of the paddle, added to angle for its shape
 	// averages over the last step's substeps: what the hull actually received
-	double torque_n_m = 0, hydro_torque_n_m = 0;
+	double torque_n_m = 0, hydro_torque_n_m = 0, contact_torque_n_m = 0;
 	Vec3 force_body_n{0, 0, 0};
+	// motor
+	double current_a = 0, supply_current_a = 0;
+	double winding_c = 25, case_c = 25;
+	bool tripped = false;
+	DriveFault fault = DriveFault::None;
+	double fault_value = 0;
+	bool in_contact = false;
+	Anchor anchors[kLegPoints];
+};
+
+// The hull's state over one step, frozen while the legs are substepped.
+struct Frame {
+	Vec3 pos, vel, omega_w, omega_b;
+	const dReal *R;
 };
 
 } // namespace
@@ -153,7 +291,10 @@ struct Physics::Impl {
 	dWorldID world = nullptr;
 	dBodyID body = nullptr;
 	double t_s = 0;
+	double supply_v = 0;
+	double reach_m = 0; // farthest contact point from the centre of mass
 	Leg legs[DB_LEGS];
+	Anchor hull_anchors[kHullPoints];
 	Vec3 accel_world{0, 0, 0};
 	Forces forces{};
 
@@ -161,10 +302,11 @@ struct Physics::Impl {
 	// mass.  Returns the hull's submerged fraction.
 	double hull(Vec3 pos, const dReal *R, Vec3 vel_rel_w, Vec3 omega_w, Vec3 *buoy, Vec3 *buoy_moment,
 		    Vec3 *damp, Vec3 *damp_moment) const;
-	// Integrate leg i over dt_s with the hull's state frozen; returns the mean hydrodynamic
-	// force on the hull and its moment about the centre of mass, body frame.
-	void step_leg(unsigned i, double dt_s, const LegCommand &cmd, Vec3 pos, const dReal *R,
-		      Vec3 v_rel_body, Vec3 omega_body, Vec3 *force_body, Vec3 *moment_body);
+	Ground ground_near(Vec3 pos) const;
+	// Integrate leg i over dt_s with the hull's state frozen; returns the mean hydrodynamic and
+	// contact forces on the hull and their moment about the centre of mass, body frame.
+	void step_leg(unsigned i, double dt_s, const LegCommand &cmd, const Frame &fr, Vec3 v_rel_body,
+		      const Ground &g, double frac, Vec3 *hydro_body, Vec3 *contact_body, Vec3 *moment_body);
 };
 
 double Physics::Impl::hull(Vec3 pos, const dReal *R, Vec3 vel_rel_w, Vec3 omega_w, Vec3 *buoy,
@@ -210,75 +352,208 @@ double Physics::Impl::hull(Vec3 pos, const dReal *R, Vec3 vel_rel_w, Vec3 omega_
 	return frac_sum / n;
 }
 
-void Physics::Impl::step_leg(unsigned i, double dt_s, const LegCommand &cmd, Vec3 pos,
-			     const dReal *R, Vec3 v_rel_body, Vec3 omega_body, Vec3 *force_body,
-			     Vec3 *moment_body)
+Ground Physics::Impl::ground_near(Vec3 pos) const
+{
+	const World &w = world_desc;
+	Ground g;
+	g.world = &w;
+	g.mu = w.ground_friction;
+	const double r = reach_m;
+	// The highest ground within reach: ground_z is piecewise linear and monotone in x (pool,
+	// beach) or flat, so the centre and the corners of the square around the hull bound it.
+	double zmax = w.ground_z(pos.x, pos.y);
+	zmax = std::max(zmax, w.ground_z(pos.x - r, pos.y - r));
+	zmax = std::max(zmax, w.ground_z(pos.x + r, pos.y - r));
+	zmax = std::max(zmax, w.ground_z(pos.x - r, pos.y + r));
+	zmax = std::max(zmax, w.ground_z(pos.x + r, pos.y + r));
+	bool near = pos.z - r < zmax + 0.01;
+	if (w.kind == WorldKind::Pool) {
+		g.x0 = w.pool_start_x_m;
+		g.x1 = w.pool_start_x_m + w.pool_length_m;
+		g.y0 = -0.5 * w.pool_width_m;
+		g.y1 = 0.5 * w.pool_width_m;
+		g.walls = pos.x - r < g.x0 || pos.x + r > g.x1 || pos.y - r < g.y0 || pos.y + r > g.y1;
+		near = near || g.walls;
+	}
+	g.near = near;
+	if (near) {
+		constexpr double e = 0.05; // finite-difference half step for the slope, m
+		const double gx = (w.ground_z(pos.x + e, pos.y) - w.ground_z(pos.x - e, pos.y)) / (2 * e);
+		const double gy = (w.ground_z(pos.x, pos.y + e) - w.ground_z(pos.x, pos.y - e)) / (2 * e);
+		const double inv = 1.0 / std::sqrt(1 + gx * gx + gy * gy);
+		g.normal = {-gx * inv, -gy * inv, inv};
+	}
+	return g;
+}
+
+void Physics::Impl::step_leg(unsigned i, double dt_s, const LegCommand &cmd, const Frame &fr,
+			     Vec3 v_rel_body, const Ground &g, double frac, Vec3 *hydro_body,
+			     Vec3 *contact_body, Vec3 *moment_body)
 {
 	Leg &leg = legs[i];
+	const db_robot &rb = robot;
 	const double h = dt_s / kLegSubsteps;
-	const double r_m = kCopFraction * robot.flipper_length_m;
-	const double k = 0.5 * water.density_kg_m3 * robot.flipper_drag_coefficient *
-			 robot.flipper_length_m * robot.flipper_width_m;
-	const double J = robot.leg_inertia_kg_m2;
-	const double kp = robot.motor_kp_n_m_rad, kd = robot.motor_kd_n_m_s_rad;
-	const double torque_max = std::max(0.0, std::min(cmd.torque_limit_n_m, robot.motor_max_torque_n_m));
-	const double speed_max = robot.motor_max_speed_rad_s;
-	const double flex_max = robot.flipper_flex_max_rad;
+	const double len = rb.flipper_length_m;
+	const double r_m = kCopFraction * len;
+	const double kq = 0.5 * water.density_kg_m3 * len * rb.flipper_width_m;
+	const double cl = rb.flipper_lift_coefficient, cd0 = rb.flipper_skin_drag_coefficient;
+	const double cd90 = rb.flipper_drag_coefficient;
+	const double J = rb.leg_inertia_kg_m2;
+	const double kp = rb.motor_kp_n_m_rad, kd = rb.motor_kd_n_m_s_rad;
+	const double torque_max = std::max(0.0, std::min(cmd.torque_limit_n_m, rb.motor_max_torque_n_m));
+	const double speed_max = rb.motor_max_speed_rad_s;
+	const double flex_max = rb.flipper_flex_max_rad;
 	const double flex_alpha = h / (kFlexTau_s + h); // implicit first-order lag
-	const Vec3 hip = vec(robot.hip_m[i]);
+	const Vec3 hip = vec(rb.hip_m[i]);
 
-	Vec3 f_sum{0, 0, 0}, m_sum{0, 0, 0};
-	double tm_sum = 0, th_sum = 0;
+	// Motor: leg torque per amp, the winding's resistance at its temperature, and the voltage
+	// bound tau in [-a - b*w, a - b*w] (stall torque a, back-EMF damping b, both at the leg).
+	const double N = rb.motor_gear_ratio, kt = rb.motor_torque_constant_n_m_a;
+	const double tau_per_a = rb.motor_gearbox_efficiency * N * kt;
+	const double r_ohm = rb.motor_winding_resistance_ohm *
+			     std::max(0.1, 1 + kCopperTempco_per_k * (leg.winding_c - kResistanceRef_c));
+	const double a_v = tau_per_a * supply_v / r_ohm;
+	const double b_v = tau_per_a * kt * N / r_ohm;
+
+	// A tripped drive is re-armed by a disable once the winding has cooled.
+	if (leg.tripped && !cmd.enabled && leg.winding_c < rb.motor_reset_winding_c)
+		leg.tripped = false;
+	const bool dead = leg.fault == DriveFault::Dead;
+	const bool stuck = leg.fault == DriveFault::Stuck;
+	const bool powered = cmd.enabled && !dead && !leg.tripped;
+
+	Vec3 fh_sum{0, 0, 0}, fc_sum{0, 0, 0}, m_sum{0, 0, 0};
+	double tm_sum = 0, th_sum = 0, tc_sum = 0, i_sum = 0, i2_sum = 0, p_sum = 0;
+	bool touched = false;
 	for (int s = 0; s < kLegSubsteps; s++) {
 		const double th_eff = leg.angle_rad + leg.bend_rad;
-		const Vec3 d{-std::cos(th_eff), 0, -std::sin(th_eff)};
-		const Vec3 n{std::sin(th_eff), 0, -std::cos(th_eff)}; // = dd/dtheta
+		const double cth = std::cos(th_eff), sth = std::sin(th_eff);
+		const Vec3 d{-cth, 0, -sth};
+		const Vec3 n{sth, 0, -cth}; // = dd/dtheta
 		const Vec3 cop = hip + r_m * d;
-		// Out of water the paddle is unloaded; a ramp over the paddle's width keeps it continuous.
-		const double cop_z = pos.z + to_world(R, cop).z;
-		const double wet = clamp(0.5 - cop_z / robot.flipper_width_m, 0.0, 1.0);
-		const Vec3 v = v_rel_body + cross(omega_body, cop) + (leg.velocity_rad_s * r_m) * n;
-		const double vn = dot(v, n);
-		const double fn = -k * wet * vn * std::fabs(vn); // force along n
-		const Vec3 f = fn * n;
+
+		// Water.  Out of water the paddle is unloaded; a ramp over its width keeps it continuous.
+		double fn = 0, fd = 0, dfn_dvn = 0;
+		const double cop_z = fr.pos.z + to_world(fr.R, cop).z;
+		const double wet = clamp(0.5 - cop_z / rb.flipper_width_m, 0.0, 1.0);
+		if (wet > 0) {
+			const Vec3 v = v_rel_body + cross(fr.omega_b, cop) + (leg.velocity_rad_s * r_m) * n;
+			const double vd = dot(v, d), vn = dot(v, n);
+			const double u2 = vd * vd + vn * vn;
+			if (u2 > 1e-18) {
+				const double u = std::sqrt(u2);
+				const double cd_u2 = cd0 * u2 + (cd90 - cd0) * vn * vn; // CD * U^2
+				const double gn = 2 * cl * vd * vd + cd_u2;
+				const double kw = kq * wet;
+				fn = -kw * vn * gn / u;
+				fd = kw * vd * (2 * cl * vn * vn - cd_u2) / u;
+				// d(fn)/d(vn) <= 0, taken implicitly so that the water never destabilises the leg.
+				dfn_dvn = -kw * (gn * vd * vd / u2 + 2 * cd90 * vn * vn) / u;
+			}
+		}
+		const Vec3 f = fd * d + fn * n;
 		// Generalised force on the leg angle: the cop moves by r*n per radian.
 		const double tau_h = r_m * fn;
-		// d(tau_h)/d(theta_dot) <= 0: taken implicitly so that water damping never destabilises.
-		const double dtau_dv = -2.0 * k * wet * r_m * r_m * std::fabs(vn);
+		double dtau_dv = r_m * r_m * dfn_dvn;
+
+		// Ground and walls at the paddle's middle and tip.
+		double tau_c = 0;
+		if (g.near) {
+			for (int k = 0; k < kLegPoints; k++) {
+				const double rho = kLegPointFraction[k] * len;
+				const Vec3 p_b = hip + rho * d;
+				const Vec3 p_rel_w = to_world(fr.R, p_b);
+				const Vec3 v_w = fr.vel + cross(fr.omega_w, p_rel_w) +
+						 to_world(fr.R, (leg.velocity_rad_s * rho) * n);
+				bool on_ground = false;
+				const Vec3 fc_w = contact_force(g, fr.pos + p_rel_w, v_w, leg.anchors[k],
+								&on_ground, &touched);
+				if (fc_w.x == 0 && fc_w.y == 0 && fc_w.z == 0)
+					continue;
+				const Vec3 fc = to_body(fr.R, fc_w);
+				tau_c += rho * dot(fc, n);
+				dtau_dv -= kContactDamping_n_s_m * rho * rho;
+				fc_sum = fc_sum + fc;
+				m_sum = m_sum + cross(p_b, fc);
+			}
+		} else {
+			leg.anchors[0].active = leg.anchors[1].active = false;
+		}
+		const double tau_ext = tau_h + tau_c;
 
 		const double v0 = leg.velocity_rad_s;
 		double v1, tau_m = 0;
-		if (cmd.enabled) {
-			// Implicit in the PD: J(v1 - v0)/h = kp(c - th - h v1) + kd(vff - v1) + tau_h + D(v1 - v0)
+		if (powered && stuck) {
+			// The position loop pushes against the jam with the leg at rest.
+			v1 = 0;
+			tau_m = kp * (cmd.angle_rad - leg.angle_rad) + kd * cmd.velocity_ff_rad_s;
+			tau_m = clamp(tau_m, std::max(-torque_max, -a_v), std::min(torque_max, a_v));
+		} else if (powered) {
+			// Implicit in the PD: J(v1 - v0)/h = kp(c - th - h v1) + kd(vff - v1) + tau_ext + D(v1 - v0)
 			v1 = (J * v0 + h * (kp * (cmd.angle_rad - leg.angle_rad) + kd * cmd.velocity_ff_rad_s +
-					    tau_h - dtau_dv * v0)) /
+					    tau_ext - dtau_dv * v0)) /
 			     (J + h * kd + h * h * kp - h * dtau_dv);
 			tau_m = kp * (cmd.angle_rad - leg.angle_rad - h * v1) + kd * (cmd.velocity_ff_rad_s - v1);
-			if (std::fabs(tau_m) > torque_max) {
-				tau_m = clamp(tau_m, -torque_max, torque_max);
-				v1 = (J * v0 + h * (tau_m + tau_h - dtau_dv * v0)) / (J - h * dtau_dv);
+			// Saturation: the current limit (a constant torque) or the supply voltage (a torque
+			// falling with the speed, also implicit), whichever binds.
+			const double hi = std::min(torque_max, a_v - b_v * v1);
+			const double lo = std::max(-torque_max, -a_v - b_v * v1);
+			if (tau_m > hi || tau_m < lo) {
+				const bool up = tau_m > hi;
+				const double a_lim = up ? a_v : -a_v;
+				const double t_lim = up ? torque_max : -torque_max;
+				if (up ? (torque_max <= a_v - b_v * v1) : (-torque_max >= -a_v - b_v * v1)) {
+					tau_m = t_lim;
+					v1 = (J * v0 + h * (tau_m + tau_ext - dtau_dv * v0)) / (J - h * dtau_dv);
+				} else {
+					v1 = (J * v0 + h * (a_lim + tau_ext - dtau_dv * v0)) / (J + h * b_v - h * dtau_dv);
+					tau_m = clamp(a_lim - b_v * v1, -torque_max, torque_max);
+				}
 			}
 			v1 = clamp(v1, -speed_max, speed_max);
 		} else {
-			v1 = (J * v0 + h * (tau_h - dtau_dv * v0)) / (J - h * dtau_dv);
+			v1 = stuck ? 0.0 : (J * v0 + h * (tau_ext - dtau_dv * v0)) / (J - h * dtau_dv);
 		}
 		leg.velocity_rad_s = v1;
 		leg.angle_rad += h * v1;
 		// The paddle bends the way its load pushes it (fn > 0 pushes toward increasing angle).
-		const double bend_target = clamp(robot.flipper_flex_rad_per_n * fn, -flex_max, flex_max);
+		const double bend_target = clamp(rb.flipper_flex_rad_per_n * fn, -flex_max, flex_max);
 		leg.bend_rad += flex_alpha * (bend_target - leg.bend_rad);
 
-		f_sum = f_sum + f;
+		const double current = tau_m / tau_per_a;
+		const double v_m = current * r_ohm + kt * N * v1;
+		fh_sum = fh_sum + f;
 		m_sum = m_sum + cross(cop, f);
 		tm_sum += tau_m;
 		th_sum += tau_h;
+		tc_sum += tau_c;
+		i_sum += current;
+		i2_sum += current * current;
+		p_sum += std::max(0.0, v_m * current);
 	}
 	const double inv = 1.0 / kLegSubsteps;
-	leg.force_body_n = inv * f_sum;
+	leg.force_body_n = inv * fh_sum;
 	leg.torque_n_m = inv * tm_sum;
 	leg.hydro_torque_n_m = inv * th_sum;
-	*force_body = inv * f_sum;
+	leg.contact_torque_n_m = inv * tc_sum;
+	leg.current_a = inv * i_sum;
+	leg.supply_current_a =
+		(supply_v > 0 ? inv * p_sum / supply_v : 0.0) + (cmd.enabled && !dead ? rb.motor_idle_current_a : 0.0);
+	leg.in_contact = touched;
+	*hydro_body = inv * fh_sum;
+	*contact_body = inv * fc_sum;
 	*moment_body = inv * m_sum;
+
+	// Heat: winding -> case -> ambient (water's temperature; the case cools faster in water).
+	const double heat_w = inv * i2_sum * r_ohm +
+			      (leg.fault == DriveFault::Overheat && !leg.tripped ? leg.fault_value : 0.0);
+	const double q_wc = (leg.winding_c - leg.case_c) / rb.motor_winding_case_k_w;
+	const double g_ca = frac / rb.motor_case_water_k_w + (1 - frac) / rb.motor_case_air_k_w;
+	const double q_ca = (leg.case_c - water.temperature_c) * g_ca;
+	leg.winding_c += dt_s * (heat_w - q_wc) / rb.motor_winding_heat_j_k;
+	leg.case_c += dt_s * (q_wc - q_ca) / rb.motor_case_heat_j_k;
+	if (leg.winding_c >= rb.motor_max_winding_c)
+		leg.tripped = true;
 }
 
 Physics::Physics(const db_robot &robot, const World &world) : impl_(std::make_unique<Impl>())
@@ -288,6 +563,13 @@ Physics::Physics(const db_robot &robot, const World &world) : impl_(std::make_un
 	s.robot = robot;
 	s.world_desc = world;
 	s.water = world.water;
+	s.supply_v = robot.motor_supply_voltage_v;
+	const double hx = 0.5 * robot.size_m[0], hy = 0.5 * robot.size_m[1], hz = 0.5 * robot.size_m[2];
+	s.reach_m = std::sqrt(hx * hx + hy * hy + hz * hz);
+	for (unsigned i = 0; i < DB_LEGS; i++) {
+		const Vec3 hip = vec(robot.hip_m[i]);
+		s.reach_m = std::max(s.reach_m, std::sqrt(dot(hip, hip)) + robot.flipper_length_m);
+	}
 	s.world = dWorldCreate();
 	dWorldSetGravity(s.world, 0, 0, 0);
 	s.body = dBodyCreate(s.world);
@@ -325,8 +607,12 @@ void Physics::reset_pose(const double pos_m[3], const double quat_wxyz[4])
 	dBodySetAngularVel(s.body, 0, 0, 0);
 	dBodySetForce(s.body, 0, 0, 0);
 	dBodySetTorque(s.body, 0, 0, 0);
-	for (Leg &l : s.legs)
+	for (Leg &l : s.legs) {
 		l = Leg{};
+		l.winding_c = l.case_c = s.water.temperature_c;
+	}
+	for (Anchor &a : s.hull_anchors)
+		a = Anchor{};
 	s.t_s = 0;
 	s.accel_world = {0, 0, 0};
 	s.forces = Forces{};
@@ -335,46 +621,92 @@ void Physics::reset_pose(const double pos_m[3], const double quat_wxyz[4])
 		s.hull(vec(pos_m), dBodyGetRotation(s.body), Vec3{0, 0, 0}, Vec3{0, 0, 0}, &f, &m, &g, &h);
 }
 
+void Physics::set_leg_angle(unsigned i, double angle_rad)
+{
+	if (i >= DB_LEGS)
+		return;
+	Leg &l = impl_->legs[i];
+	l.angle_rad = angle_rad;
+	l.velocity_rad_s = 0;
+	l.bend_rad = 0;
+	l.anchors[0] = l.anchors[1] = Anchor{};
+}
+
 void Physics::step(double dt_s, const LegCommand cmd[DB_LEGS])
 {
 	Impl &s = *impl_;
 	const db_robot &rb = s.robot;
 	const Water &w = s.water;
-	const dReal *R = dBodyGetRotation(s.body);
-	const Vec3 pos = vec(dBodyGetPosition(s.body));
-	const Vec3 vel0 = vec(dBodyGetLinearVel(s.body));
-	const Vec3 omega_w = vec(dBodyGetAngularVel(s.body));
-	const Vec3 omega_b = to_body(R, omega_w);
-	const Vec3 v_rel_w = vel0 - vec(w.current_m_s);
+	const World &wd = s.world_desc;
+	Frame fr;
+	fr.R = dBodyGetRotation(s.body);
+	fr.pos = vec(dBodyGetPosition(s.body));
+	fr.vel = vec(dBodyGetLinearVel(s.body));
+	fr.omega_w = vec(dBodyGetAngularVel(s.body));
+	fr.omega_b = to_body(fr.R, fr.omega_w);
+	const dReal *R = fr.R;
+	const Vec3 pos = fr.pos, vel0 = fr.vel;
+
+	// The water at the centre of mass, and its acceleration over the step (surge).
+	const Vec3 u_c = flow_at(wd, s.t_s, pos);
+	const Vec3 du_c = (1.0 / dt_s) * (flow_at(wd, s.t_s + dt_s, pos) - u_c);
+	const Vec3 v_rel_w = vel0 - u_c;
 	const Vec3 v_rel_b = to_body(R, v_rel_w);
 
 	const Vec3 gravity_w{0, 0, -rb.mass_kg * w.gravity_m_s2};
 	Vec3 buoy_w, buoy_m_w, wave_w, wave_m_w;
-	const double frac = s.hull(pos, R, v_rel_w, omega_w, &buoy_w, &buoy_m_w, &wave_w, &wave_m_w);
+	const double frac = s.hull(pos, R, v_rel_w, fr.omega_w, &buoy_w, &buoy_m_w, &wave_w, &wave_m_w);
 
 	const double L = rb.size_m[0], W = rb.size_m[1], H = rb.size_m[2];
 	const double area[3] = {W * H, L * H, L * W};
 	const double vb[3] = {v_rel_b.x, v_rel_b.y, v_rel_b.z};
-	const double wb[3] = {omega_b.x, omega_b.y, omega_b.z};
-	double drag_b[3], ang_drag_b[3];
+	const double wb[3] = {fr.omega_b.x, fr.omega_b.y, fr.omega_b.z};
+	const Vec3 du_b = to_body(R, du_c);
+	const double dub[3] = {du_b.x, du_b.y, du_b.z};
+	const double displaced_kg = rb.buoyancy_ratio * rb.mass_kg;
+	double drag_b[3], ang_drag_b[3], flow_in_b[3];
 	for (int i = 0; i < 3; i++) {
 		drag_b[i] = -0.5 * w.density_kg_m3 * rb.drag_coefficient[i] * area[i] * std::fabs(vb[i]) *
 			    vb[i] * frac;
 		ang_drag_b[i] = -rb.angular_drag_n_m_s2[i] * std::fabs(wb[i]) * wb[i] * frac;
+		flow_in_b[i] = frac * (displaced_kg + rb.added_mass_kg[i]) * dub[i];
 	}
 	const Vec3 drag_w = to_world(R, vec(drag_b)) + wave_w;
+	const Vec3 flow_in_w = to_world(R, vec(flow_in_b));
 
-	Vec3 flip_f_b{0, 0, 0}, flip_m_b{0, 0, 0};
+	// Ground and walls on the hull's corners.
+	const Ground g = s.ground_near(pos);
+	Vec3 hull_c_w{0, 0, 0}, hull_c_m_w{0, 0, 0};
+	for (int k = 0; k < kHullPoints; k++) {
+		if (!g.near) {
+			s.hull_anchors[k].active = false;
+			continue;
+		}
+		const Vec3 c_b{(k & 1 ? 0.5 : -0.5) * L, (k & 2 ? 0.5 : -0.5) * W, (k & 4 ? 0.5 : -0.5) * H};
+		const Vec3 c_w = to_world(R, c_b);
+		bool on_ground = false, touch = false;
+		const Vec3 f = contact_force(g, pos + c_w, vel0 + cross(fr.omega_w, c_w), s.hull_anchors[k],
+					     &on_ground, &touch);
+		hull_c_w = hull_c_w + f;
+		hull_c_m_w = hull_c_m_w + cross(c_w, f);
+	}
+
+	Vec3 flip_f_b{0, 0, 0}, leg_c_b{0, 0, 0}, leg_m_b{0, 0, 0};
 	for (unsigned i = 0; i < DB_LEGS; i++) {
-		Vec3 f, m;
-		s.step_leg(i, dt_s, cmd[i], pos, R, v_rel_b, omega_b, &f, &m);
-		flip_f_b = flip_f_b + f;
-		flip_m_b = flip_m_b + m;
+		// The flipper sees the flow at its hip (matters at the surface and in a surge).
+		const Vec3 hip_w = pos + to_world(R, vec(rb.hip_m[i]));
+		const Vec3 v_leg_b = to_body(R, vel0 - flow_at(wd, s.t_s, hip_w));
+		Vec3 fh, fc, m;
+		s.step_leg(i, dt_s, cmd[i], fr, v_leg_b, g, frac, &fh, &fc, &m);
+		flip_f_b = flip_f_b + fh;
+		leg_c_b = leg_c_b + fc;
+		leg_m_b = leg_m_b + m;
 	}
 	const Vec3 flip_w = to_world(R, flip_f_b);
+	const Vec3 contact_w = hull_c_w + to_world(R, leg_c_b);
 
-	const Vec3 force_w = gravity_w + buoy_w + drag_w + flip_w;
-	const Vec3 torque_w = buoy_m_w + wave_m_w + to_world(R, vec(ang_drag_b) + flip_m_b);
+	const Vec3 force_w = gravity_w + buoy_w + drag_w + flip_w + contact_w + flow_in_w;
+	const Vec3 torque_w = buoy_m_w + wave_m_w + hull_c_m_w + to_world(R, vec(ang_drag_b) + leg_m_b);
 
 	// Added mass: scale each body axis so that ODE's dry-mass integration gives F/(m + Ma).
 	Vec3 fb = to_body(R, force_w), tb = to_body(R, torque_w);
@@ -396,6 +728,8 @@ void Physics::step(double dt_s, const LegCommand cmd[DB_LEGS])
 	put(buoy_w, s.forces.buoyancy_n);
 	put(drag_w, s.forces.body_drag_n);
 	put(flip_w, s.forces.flipper_n);
+	put(contact_w, s.forces.contact_n);
+	put(flow_in_w, s.forces.flow_inertia_n);
 	s.forces.submerged_fraction = frac;
 	s.t_s += dt_s;
 }
@@ -429,6 +763,13 @@ LegState Physics::leg(unsigned i) const
 	out.torque_n_m = l.torque_n_m;
 	out.hydro_torque_n_m = l.hydro_torque_n_m;
 	put(l.force_body_n, out.force_body_n);
+	out.current_a = l.current_a;
+	out.supply_current_a = l.supply_current_a;
+	out.temperature_c = l.winding_c;
+	out.case_temperature_c = l.case_c;
+	out.faulted = l.tripped || l.fault == DriveFault::Dead;
+	out.in_contact = l.in_contact;
+	out.contact_torque_n_m = l.contact_torque_n_m;
 	return out;
 }
 
@@ -448,9 +789,17 @@ double Physics::leg_bend_rad(unsigned i) const
 	return i < DB_LEGS ? impl_->legs[i].bend_rad : 0.0;
 }
 
-// Interim: the drive faults and the supply voltage are accepted and not yet modelled.
-void Physics::set_drive_fault(unsigned, DriveFault, double) {}
-void Physics::set_supply_voltage(double) {}
+void Physics::set_drive_fault(unsigned i, DriveFault f, double value)
+{
+	if (i >= DB_LEGS)
+		return;
+	Leg &l = impl_->legs[i];
+	l.fault = f;
+	l.fault_value = f == DriveFault::Overheat ? std::max(0.0, value) : 0.0;
+}
+
+void Physics::set_supply_voltage(double v) { impl_->supply_v = std::max(0.0, v); }
+
 const World &Physics::world() const { return impl_->world_desc; }
 
 } // namespace db::sim

@@ -38,6 +38,9 @@ struct LegState {
 	double temperature_c = 25;     // winding temperature
 	bool faulted = false;          // the drive tripped (over-temperature) or is dead
 	bool in_contact = false;       // the flipper touches the ground this step
+	// added: ground load on the flipper about the hip (sign as torque_n_m), and the case temperature
+	double contact_torque_n_m = 0;
+	double case_temperature_c = 25;
 };
 
 // Faults a drive can be given (scripted by the scenario, sim/faults.h).
@@ -60,8 +63,10 @@ struct Forces {                // world frame, of the last step
 	double gravity_n[3];
 	double buoyancy_n[3];
 	double body_drag_n[3];
-	double flipper_n[3];       // sum over the six flippers
+	double flipper_n[3];       // sum over the six flippers (water only)
 	double submerged_fraction; // 0 .. 1
+	double contact_n[3];       // ground and walls on the hull and the flippers
+	double flow_inertia_n[3];  // Froude-Krylov and added-mass force of the accelerating water (surge)
 };
 
 class Physics {
@@ -71,10 +76,13 @@ public:
 	Physics(const Physics &) = delete;
 	Physics &operator=(const Physics &) = delete;
 
-	// Place the robot at rest at pos_m (world) with heading yaw_rad, legs at angle 0.
+	// Place the robot at rest at pos_m (world) with heading yaw_rad, legs at angle 0.  Drive
+	// temperatures return to the water's, trips and faults are cleared.
 	void reset(const double pos_m[3], double yaw_rad);
 	// As reset, with a full attitude (body -> world, w x y z; normalised here): tests, scenarios.
 	void reset_pose(const double pos_m[3], const double quat_wxyz[4]);
+	// Set leg i's angle (at rest) after a reset: a robot placed standing on its legs.
+	void set_leg_angle(unsigned i, double angle_rad);
 	// Advance by dt_s (the lockstep tick, 1 ms) with these leg commands.
 	void step(double dt_s, const LegCommand cmd[DB_LEGS]);
 
@@ -90,7 +98,8 @@ public:
 
 	// Give leg i's drive a fault from now on (DriveFault::None clears it); value: Overheat's W.
 	void set_drive_fault(unsigned i, DriveFault f, double value = 0);
-	// The supply voltage the drives see (the battery's terminal voltage): limits their speed.
+	// The supply voltage the drives see (the battery's terminal voltage): limits their speed
+	// through the back-EMF.  Until called: the robot's motor_supply_voltage_v.  Clamped to >= 0.
 	void set_supply_voltage(double v);
 	const World &world() const;
 

@@ -1,34 +1,56 @@
 // SPDX-License-Identifier: Apache-2.0
 //
-// Scenario files (config/scenarios/*.ini): the world, the start, what the vision stack is asked
-// to do, and the outcome a run must show.  Format: docs/simulator.md.
+// Scenario files (config/scenarios/*.ini): the world, the start, the diver and what the diver
+// shows, targets, faults, what the vision stack is asked to do, and the outcome a run must show.
+// The format is documented in docs/simulator.md; every key is checked, and a bad one is reported
+// with file, line and key.
 #ifndef DB_SIM_SCENARIO_H
 #define DB_SIM_SCENARIO_H
 
 #include <cstdint>
 #include <string>
+#include <vector>
+
+#include "faults.h"
+#include "scene.h"
+#include "world.h"
 
 namespace db::sim {
 
+// The outcome a run must show.  Each check is made only when the scenario asks for it.
+struct Expect {
+	bool hold_depth = false;        // [expect] depth_m given
+	double depth_m = 0, depth_tolerance_m = 0.2, settle_s = 3;
+	bool check_forward = false;
+	double min_forward_m = 0;
+	bool check_surface = false;
+	double surface_depth_m = 0.3;   // final depth at most
+	bool check_max_depth = false;
+	double max_depth_m = 0;         // never deeper than
+	enum class Mission { Any, Completes, Fails } mission = Mission::Any;
+	long min_frames = -1;           // camera frames the vision stack must have seen, checked
+	bool check_walk = false;
+	double min_walk_m = 0;          // distance covered over the ground with legs in contact
+};
+
 struct Scenario {
-	char name[64];
-	int seed;                   // random seed of every noise source
-	double max_time_s;
-	char world[16];             // pool (open water and beach arrive with the simulator issue)
-	double water_density_kg_m3;
-	double pool_depth_m;
-	double start_pos_m[3];      // world: x forward, y left, z up, surface z = 0
-	double start_yaw_deg;
-	char mission[256];          // the vision stack's mission file
-	double vision_period_s;     // the vision stack's lockstep step
-	double truth_rate_hz;       // ground-truth log rate
-	double end_grace_s;         // keep simulating this long after the mission ends
-	// expected outcome
-	double expect_depth_m;
-	double expect_depth_tolerance_m;
-	double expect_settle_s;
-	double expect_min_forward_m;
-	double expect_surface_depth_m;
+	std::string path;
+	std::string name;
+	int seed = 1;
+	double max_time_s = 600;
+	World world;
+	double start_pos_m[3] = {0, 0, 0};
+	double start_rpy_deg[3] = {0, 0, 0};
+	std::string mission;            // the vision stack's mission file; "" = no vision stack
+	double vision_period_s = 0.1;
+	std::string camera;             // camera model file; "" = no camera
+	bool record = false;            // write RUN_DIR/camera.avi and camera_truth.txt
+	std::string sensors = "config/sim-sensors.ini";
+	Scene scene;
+	std::vector<Fault> faults;
+	double truth_rate_hz = 50;
+	double end_grace_s = 2;
+	Expect expect;
 };
 
 // Load and validate; on error returns false with err = "file:line: [section] key: ...".

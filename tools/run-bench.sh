@@ -20,7 +20,8 @@ for b in "$build"/bench/*; do
   python3 - "$tmp/out.json" "$(basename "$b")" >> "$results" <<'PY'
 import json, sys
 names = {"BM_PhysicsStep": "sim.physics_step_us", "BM_ControlTick": "control.tick_us",
-         "BM_MavParseSignedHeartbeat": "link.signed_heartbeat_roundtrip_us"}
+         "BM_MavParseSignedHeartbeat": "link.signed_heartbeat_roundtrip_us",
+         "BM_Render720x480": "sim.render_720x480_us", "BM_Render1024x768": "sim.render_1024x768_us"}
 for r in json.load(open(sys.argv[1]))["benchmarks"]:
     if r.get("error_occurred"):
         sys.exit("bench %s: %s" % (r["name"], r.get("error_message")))
@@ -30,13 +31,22 @@ for r in json.load(open(sys.argv[1]))["benchmarks"]:
 PY
 done
 
-# The whole first dive in lockstep, three processes: simulated seconds per wall-clock second.
-summary=$("$build/bin/divebuddy-sim" --launch --scenario config/scenarios/first-dive.ini --speed 0 \
-          --quiet --run-dir "$tmp/dive" | grep '^\[sim\] summary')
-python3 - "$summary" >> "$results" <<'PY'
+# Real-time factors of whole runs in lockstep with the real control and vision stacks:
+# simulated seconds per wall-clock second.  sim.rtf_physics: the first dive, no camera (goal
+# >= 20); sim.rtf_camera: the pool-diver run with one 720x480 camera at 15 fps (goal >= 4).
+rtf() { # NAME SCENARIO [sim options]
+  local name=$1 scenario=$2; shift 2
+  local summary
+  summary=$("$build/bin/divebuddy-sim" --launch --scenario "$scenario" --speed 0 --quiet \
+            --run-dir "$tmp/$name" "$@" | grep '^\[sim\] summary') || {
+    echo "bench: $name: divebuddy-sim failed"; exit 1; }
+  python3 - "$name" "$summary" >> "$results" <<'PY'
 import re, sys
-m = re.search(r"([0-9.]+) s simulated in ([0-9.]+) s", sys.argv[1])
+m = re.search(r"([0-9.]+) s simulated in ([0-9.]+) s", sys.argv[2])
 sim, wall = float(m.group(1)), float(m.group(2))
-print('{"name": "sim.rtf_first_dive", "value": %.2f, "unit": "x real time"}' % (sim / wall))
+print('{"name": "%s", "value": %.2f, "unit": "x real time"}' % (sys.argv[1], sim / wall))
 PY
+}
+rtf sim.rtf_physics config/scenarios/first-dive.ini
+rtf sim.rtf_camera config/scenarios/pool-diver.ini
 cat "$results"

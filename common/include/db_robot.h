@@ -36,7 +36,11 @@ struct db_robot {
 	/* flippers */
 	double flipper_length_m;
 	double flipper_width_m;
-	double flipper_drag_coefficient;
+	/* quasi-steady flat plate: CL = lift*sin(2a), CD = skin + (drag - skin)*sin^2(a), a the angle
+	 * of attack of the paddle (sim/physics.cpp) */
+	double flipper_drag_coefficient;      /* CD broadside (a = 90 deg) */
+	double flipper_lift_coefficient;      /* CL peak (a = 45 deg) */
+	double flipper_skin_drag_coefficient; /* CD edge-on (a = 0) */
 	double flipper_flex_rad_per_n; /* passive bend of the flexible paddle per newton of normal load */
 	double flipper_flex_max_rad;
 	double hip_m[DB_LEGS][3];      /* hip axis positions in the body frame */
@@ -46,6 +50,20 @@ struct db_robot {
 	double motor_kp_n_m_rad;       /* drive's internal position loop */
 	double motor_kd_n_m_s_rad;
 	double leg_inertia_kg_m2;      /* leg + flipper + reflected rotor inertia about the hip */
+	/* the motor behind each drive: DC (brushless, commutated) motor, gearbox, two-node thermal model */
+	double motor_gear_ratio;              /* motor turns per leg turn */
+	double motor_torque_constant_n_m_a;   /* Kt = back-EMF constant Ke, V*s/rad, motor side */
+	double motor_winding_resistance_ohm;  /* phase-to-phase terminal resistance at 25 C */
+	double motor_gearbox_efficiency;      /* 0..1, leg torque = eta * N * motor torque */
+	double motor_idle_current_a;          /* drawn by an enabled drive at no load */
+	double motor_supply_voltage_v;        /* nominal supply (full battery) until told otherwise */
+	double motor_winding_case_k_w;        /* thermal resistance winding -> case, K/W */
+	double motor_winding_heat_j_k;        /* heat capacity of the winding, J/K */
+	double motor_case_heat_j_k;           /* of the case, gearbox and mount, J/K */
+	double motor_case_water_k_w;          /* case -> ambient with the hull under water, K/W */
+	double motor_case_air_k_w;            /* case -> ambient with the hull in air, K/W */
+	double motor_max_winding_c;           /* the drive trips at this winding temperature */
+	double motor_reset_winding_c;         /* ... and may be re-enabled below this one */
 	int can_node_id[DB_LEGS];
 	/* sensors */
 	double imu_rate_hz;
