@@ -217,7 +217,12 @@ uint64_t db_frame_checksum(const void *p, size_t n)
 			memcpy(&w, b + i + 8 * k, 8);
 			h[k] = (h[k] ^ w) * 0x100000001B3ull;
 		}
-	uint64_t x = h[0] ^ (h[1] << 1) ^ (h[2] << 2) ^ (h[3] << 3) ^ n;
+	/* Fold the lanes so that a change in any one of them changes the result (each step is a
+	 * bijection of the lane folded in). */
+	uint64_t x = h[0];
+	for (int k = 1; k < 4; k++)
+		x = (x * 0x100000001B3ull) ^ h[k];
+	x ^= n;
 	for (; i < n; i++)
 		x = (x ^ b[i]) * 0x100000001B3ull;
 	return x;
