@@ -19,12 +19,15 @@
 #include <unistd.h>
 #include <vector>
 
+#include "camera.h"
 #include "db_frame_ring.h"
 #include "db_mav.h"
 #include "db_robot.h"
 #include "lockstep.h"
 #include "faults.h"
 #include "physics.h"
+#include "recorder.h"
+#include "render.h"
 #include "scenario.h"
 #include "sensor_config.h"
 #include "sensors.h"
@@ -311,18 +314,29 @@ void quat_from_rpy(double r, double p, double y, double q[4])
 }
 
 // The time of camera frame k (k = 0, 1, ...), on the 1 ms tick grid.
-[[maybe_unused]] uint64_t frame_time_us(uint64_t k, double fps)
+uint64_t frame_time_us(uint64_t k, double fps)
 {
 	return (uint64_t)std::floor(k * 1000.0 / fps + 1e-9) * 1000;
 }
 
-struct Camera { // TEMP until the renderer lands
-	struct { int width = 0, height = 0; double fps = 15; } model;
-	bool renderer = false;
+// Everything the camera needs: model, renderer, ring, optional recording.
+struct Camera {
+	CameraModel model;
+	std::unique_ptr<Renderer> renderer;
 	db_frame_ring ring{-1, nullptr, 0, nullptr, {0}, false};
-	uint64_t count = 0, next_index = 0, seen_ok = 0, seen_bad = 0, last_checksum = 0;
-	double render_s = 0;
+	FrameRecorder recorder;
 	bool recording = false;
+	FrameTruth truth;
+	uint64_t count = 0, next_index = 0, sent = 0, seen_ok = 0, seen_bad = 0;
+	uint64_t last_checksum = 0;
+	double render_s = 0;
+	~Camera()
+	{
+		if (recording)
+			recorder.close();
+		if (ring.base)
+			db_frame_ring_close(&ring);
+	}
 };
 
 } // namespace
@@ -358,7 +372,15 @@ int main(int argc, char **argv)
 		return 2;
 	}
 	Camera cam;
-	std::string camera_file;
+	std::string camera_file = o.no_camera ? "" : !o.camera.empty() ? o.camera : sc.camera;
+	if (!camera_file.empty() && !camera_load(camera_file, cam.model, err)) {
+		std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
+		return 2;
+	}
+	if (o.record && camera_file.empty()) {
+		std::fprintf(stderr, "divebuddy-sim: --record needs a camera (the scenario has none: give --camera FILE)\n");
+		return 2;
+	}
 	if (!mkdir_p(o.run_dir)) {
 		std::fprintf(stderr, "divebuddy-sim: --run-dir %s: %s\n", o.run_dir.c_str(), std::strerror(errno));
 		return 2;
@@ -382,6 +404,23 @@ int main(int argc, char **argv)
 	phys.reset_pose(sc.start_pos_m, q0);
 	Sensors sensors(robot, world, scfg, (uint64_t)sc.seed);
 	FaultSchedule faults(sc.faults);
+
+	if (!camera_file.empty()) {
+		cam.renderer = std::make_unique<Renderer>(cam.model, world, sc.scene, (uint64_t)sc.seed);
+		std::string name = o.frame_ring.empty() ? "/divebuddy-frames-" + std::to_string(getpid()) : o.frame_ring;
+		char ferr[DB_FRAME_RING_ERR_LEN];
+		if (db_frame_ring_create(&cam.ring, name.c_str(), (uint32_t)cam.model.width, (uint32_t)cam.model.height, ferr)) {
+			std::fprintf(stderr, "divebuddy-sim: %s\n", ferr);
+			return 1;
+		}
+		if (o.record || sc.record) {
+			if (!cam.recorder.open(o.run_dir + "/camera.avi", o.run_dir + "/camera_truth.txt", cam.model, err)) {
+				std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
+				return 1;
+			}
+			cam.recording = true;
+		}
+	}
 
 	const uint32_t vision_period_us = (uint32_t)std::lround(sc.vision_period_s * 1e6);
 	Lockstep ls;
@@ -469,7 +508,25 @@ int main(int argc, char **argv)
 		for (const std::string &e : faults.take_events())
 			event(t_us, e.substr(e.find(" s ") == std::string::npos ? 0 : e.find(" s ") + 3));
 
+		// 1. The camera, when a frame is due: rendered from ground truth at t, into the ring.
 		uint64_t frame = 0;
+		if (cam.renderer && t_us == frame_time_us(cam.next_index, cam.model.fps)) {
+			double w0 = now_wall_s();
+			cam.next_index++;
+			frame = ++cam.count;
+			uint8_t *px = db_frame_ring_begin(&cam.ring, frame);
+			cv::Mat slot(cam.model.height, cam.model.width, CV_8UC3, px, (size_t)cam.ring.h->stride);
+			cv::Mat out = slot; // rendered in place, straight into shared memory
+			cam.renderer->render(t_us * 1e-6, camera_pose(cam.model, phys.body()), out, cam.truth);
+			if (out.data != slot.data)
+				out.copyTo(slot);
+			db_frame_ring_commit(&cam.ring, frame, t_us);
+			cam.last_checksum = cam.ring.h->slot[frame % DB_FRAME_RING_SLOTS].checksum;
+			if (cam.recording)
+				cam.recorder.write(slot, cam.truth);
+			cam.render_s += now_wall_s() - w0;
+		}
+
 		// 2. The vision stack at each frame (or its period without a camera): it sees
 		//    telemetry up to now, and its commands reach the control stack with the next STEP.
 		bool vision_due = cam.renderer ? frame != 0 : t_us % vision_period_us == 0;
@@ -481,6 +538,7 @@ int main(int argc, char **argv)
 				break;
 			}
 			if (frame) {
+				cam.sent++;
 				bool ok = vr.frame == frame && vr.frame_checksum == cam.last_checksum;
 				(ok ? cam.seen_ok : cam.seen_bad)++;
 			}
@@ -574,10 +632,10 @@ int main(int argc, char **argv)
 		    sc.name.c_str(), t_us * 1e-6, wall, wall > 0 ? t_us * 1e-6 / wall : 0, judge.max_depth_m,
 		    judge.path_m, judge.forward_m, judge.walk_m, judge.final_depth_m);
 	if (cam.renderer)
-		std::printf("[sim] camera: %" PRIu64 " frames of %dx%d (%.1f ms each to render), %" PRIu64
-			    " seen by the vision stack intact, %" PRIu64 " not%s\n",
+		std::printf("[sim] camera: %" PRIu64 " frames of %dx%d (%.1f ms each to render%s), %" PRIu64
+			    " sent to the vision stack, %" PRIu64 " seen intact, %" PRIu64 " not\n",
 			    cam.count, cam.model.width, cam.model.height, cam.count ? 1e3 * cam.render_s / cam.count : 0,
-			    cam.seen_ok, cam.seen_bad, cam.recording ? "; recorded to camera.avi" : "");
+			    cam.recording ? " and record" : "", cam.sent, cam.seen_ok, cam.seen_bad);
 	if (g_stop) {
 		std::printf("[sim] interrupted\n");
 		std::fclose(events);
