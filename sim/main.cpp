@@ -12,6 +12,7 @@
 #include <cstring>
 #include <ctime>
 #include <getopt.h>
+#include <sched.h>
 #include <spawn.h>
 #include <string>
 #include <sys/stat.h>
@@ -47,6 +48,7 @@ struct Options {
 	bool launch = false, no_vision = false, no_camera = false, record = false, quiet = false;
 	double speed = 0;
 	long seed = -1;
+	int cpu = -1; // -1: the CPU we start on; -2: any (no pinning)
 };
 
 void usage(FILE *f)
@@ -70,6 +72,9 @@ void usage(FILE *f)
 		"      --frame-ring NAME    shared-memory name of the live frame ring (default\n"
 		"                           /divebuddy-frames-PID); readers: divebuddy-framegrab\n"
 		"  -x, --speed N            N x real time; 0 = as fast as possible (default 0)\n"
+		"      --cpu N|any          run the simulator and its children on CPU N (default: the\n"
+		"                           one it starts on; the lockstep runs one process at a time,\n"
+		"                           and a wake-up on another CPU costs more than a step)\n"
 		"  -d, --run-dir DIR        output folder (default build/run/sim)\n"
 		"  -s, --socket PATH        lockstep socket (default RUN_DIR/sim.sock)\n"
 		"  -t, --truth-log FILE     ground-truth CSV (default RUN_DIR/truth.csv)\n"
@@ -111,7 +116,7 @@ bool parse_double(const char *s, double &out)
 int parse_args(int argc, char **argv, Options &o)
 {
 	enum { OPT_CONTROL_CONFIG = 1000, OPT_BINDIR, OPT_NO_VISION, OPT_SEED, OPT_CAMERA, OPT_NO_CAMERA,
-	       OPT_RECORD, OPT_FRAME_RING };
+	       OPT_RECORD, OPT_FRAME_RING, OPT_CPU };
 	static const option opts[] = {
 		{"scenario", required_argument, nullptr, 'S'},
 		{"robot", required_argument, nullptr, 'r'},
@@ -123,6 +128,7 @@ int parse_args(int argc, char **argv, Options &o)
 		{"no-camera", no_argument, nullptr, OPT_NO_CAMERA},
 		{"record", no_argument, nullptr, OPT_RECORD},
 		{"frame-ring", required_argument, nullptr, OPT_FRAME_RING},
+		{"cpu", required_argument, nullptr, OPT_CPU},
 		{"speed", required_argument, nullptr, 'x'},
 		{"run-dir", required_argument, nullptr, 'd'},
 		{"socket", required_argument, nullptr, 's'},
@@ -145,6 +151,18 @@ int parse_args(int argc, char **argv, Options &o)
 		case OPT_CAMERA: o.camera = optarg; break;
 		case OPT_NO_CAMERA: o.no_camera = true; break;
 		case OPT_RECORD: o.record = true; break;
+		case OPT_CPU: {
+			double v;
+			if (!std::strcmp(optarg, "any")) {
+				o.cpu = -2;
+			} else if (parse_double(optarg, v) && v >= 0 && v < CPU_SETSIZE && v == std::floor(v)) {
+				o.cpu = (int)v;
+			} else {
+				std::fprintf(stderr, "divebuddy-sim: --cpu '%s': expected a CPU number or 'any'\n", optarg);
+				return 2;
+			}
+			break;
+		}
 		case OPT_FRAME_RING:
 			if (optarg[0] != '/' || std::strchr(optarg + 1, '/') || std::strlen(optarg) >= DB_FRAME_RING_NAME_MAX) {
 				std::fprintf(stderr, "divebuddy-sim: --frame-ring '%s': expected '/name' (one component, < %d characters)\n",
@@ -391,6 +409,19 @@ int main(int argc, char **argv)
 		o.truth = o.run_dir + "/truth.csv";
 	if (o.bindir.empty())
 		o.bindir = exe_dir();
+
+	// One CPU for the whole lockstep (children inherit it): the processes run strictly one after
+	// another, and on this class of VM a cross-CPU wake-up costs about 30 us, ten physics steps.
+	if (o.cpu != -2) {
+		int cpu = o.cpu >= 0 ? o.cpu : sched_getcpu();
+		cpu_set_t set;
+		CPU_ZERO(&set);
+		CPU_SET(cpu < 0 ? 0 : cpu, &set);
+		if (sched_setaffinity(0, sizeof set, &set) && o.cpu >= 0) {
+			std::fprintf(stderr, "divebuddy-sim: --cpu %d: %s\n", o.cpu, std::strerror(errno));
+			return 2;
+		}
+	}
 
 	std::signal(SIGINT, on_signal);
 	std::signal(SIGTERM, on_signal);
