@@ -21,7 +21,8 @@ for b in "$build"/bench/*; do
 import json, sys
 names = {"BM_PhysicsStep": "sim.physics_step_us", "BM_ControlTick": "control.tick_us",
          "BM_MavParseSignedHeartbeat": "link.signed_heartbeat_roundtrip_us",
-         "BM_Render720x480": "sim.render_720x480_us", "BM_Render1024x768": "sim.render_1024x768_us"}
+         "BM_Render720x480": "sim.render_720x480_us", "BM_Render1024x768": "sim.render_1024x768_us",
+         "BM_Render720x480Turning": "sim.render_720x480_turning_us"}
 for r in json.load(open(sys.argv[1]))["benchmarks"]:
     if r.get("error_occurred"):
         sys.exit("bench %s: %s" % (r["name"], r.get("error_message")))
