@@ -514,6 +514,7 @@ int main(int argc, char **argv)
 			std::printf("[sim]     %7.2f s  %s\n", t_us * 1e-6, what.c_str());
 	};
 
+	faults.apply(0, phys, sensors);
 	sensors.update(0, phys);
 	Judge judge{sc.expect.depth_m, sc.expect.depth_tolerance_m};
 	LegCommand legs[DB_LEGS];
@@ -524,8 +525,8 @@ int main(int argc, char **argv)
 	int exit_code = 0;
 
 	while (!g_stop) {
-		// 0. Faults whose time has come, and what they do to the links between the stacks.
-		faults.apply(t_us, phys, sensors);
+		// 0. Faults (switched at the end of the last tick, before the sensors sampled): what they
+		//    do to the links between the stacks.
 		ls.set_link_cut(faults.link_cut(t_us));
 		if (faults.vision_kill_due(t_us) && ls.has_vision()) {
 			if (vision_pid > 0) {
@@ -610,6 +611,7 @@ int main(int argc, char **argv)
 		phys.set_supply_voltage(sensors.battery_voltage());
 		phys.step(SIM_WIRE_TICK_US * 1e-6, legs);
 		t_us += SIM_WIRE_TICK_US;
+		faults.apply(t_us, phys, sensors);
 		sensors.update(t_us, phys);
 		BodyState b = phys.body();
 		bool on_ground = false;
