@@ -39,7 +39,7 @@ PKG_CONFIG := $(if $(CROSS_COMPILE),$(CROSS_COMPILE)pkg-config,pkg-config)
 define pkg
 $(or $(shell $(PKG_CONFIG) $(2) $(1) 2>/dev/null),$(if $(filter deps clean distclean help,$(MAKECMDGOALS)),,$(error $(PKG_CONFIG) cannot find '$(1)': run 'make deps' (a cross build needs the target architecture's -dev packages and $(PKG_CONFIG)))))
 endef
-PKGS_C    := inih
+PKGS_C    := inih cairo
 PKGS_SIM  := ode opencv4
 PKGS_TEST := gtest gmock
 PKGS_BENCH := benchmark
@@ -92,12 +92,13 @@ $(BUILD)/lib/%.a:
 # Per-folder extra flags (C++ modules that use OpenCV / ODE).
 $(BUILD)/obj/sim/%.o: EXTRA_CXXFLAGS = $(call pkg,$(PKGS_SIM),--cflags)
 $(BUILD)/obj/test/%.o: EXTRA_CXXFLAGS = $(call pkg,$(PKGS_SIM) $(PKGS_TEST),--cflags) -Itest/include
+$(BUILD)/obj/hal/fake/%.o $(BUILD)/obj/tools/%.o: EXTRA_CFLAGS = $(call pkg,cairo,--cflags)
 $(BUILD)/obj/vision/%.o: EXTRA_CXXFLAGS = $(call pkg,opencv4,--cflags)
 
 $(BUILD)/obj/%.c.o: %.c | $(MAVGEN_STAMP)
 	@mkdir -p $(@D)
 	@echo "  CC      $<"
-	@$(CC) $(CPPFLAGS) $(CFLAGS) $(DEPFLAGS) -c $< -o $@
+	@$(CC) $(CPPFLAGS) $(CFLAGS) $(EXTRA_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 $(BUILD)/obj/%.cpp.o: %.cpp | $(MAVGEN_STAMP)
 	@mkdir -p $(@D)

@@ -10,10 +10,30 @@
 
 /* tunable: most datagrams handled per tick, so a flood cannot stretch a tick. */
 #define CONTROL_MAX_RX_PER_TICK 16
+/* tunable: what an IMU can plausibly report on this robot (beyond it the sample is rejected). */
+#define IMU_MAX_RATE_RAD_S 20.0
+#define IMU_MAX_ACCEL_M_S2 80.0
+#define IMU_QUAT_NORM_TOL 0.05
+/* tunable: the pressures an MS5837-30BA can report (absolute). */
+#define DEPTH_MIN_PA 50000.0
+#define DEPTH_MAX_PA 3000000.0
+/* tunable: how fast IDLE brings the legs to the rest pose (leg zeroing). */
+#define IDLE_LEG_RATE_RAD_S 1.0
+/* tunable: time at the surface before a critical battery disarms. */
+#define SURFACED_DISARM_S 2.0
 
 static double clamp(double v, double lo, double hi)
 {
 	return v > hi ? hi : v < lo ? lo : v;
+}
+
+static double wrap_pi(double a)
+{
+	while (a > M_PI)
+		a -= 2 * M_PI;
+	while (a < -M_PI)
+		a += 2 * M_PI;
+	return a;
 }
 
 static void console(struct control *c, const char *line)
@@ -30,6 +50,7 @@ static void send_msg(struct control *c, const mavlink_message_t *msg)
 		c->count.link_dropped_tx++;
 }
 
+/* One event for the operator: console line and STATUSTEXT.  Events only, never every tick. */
 static void statustext(struct control *c, uint8_t severity, const char *text)
 {
 	mavlink_message_t msg;
@@ -39,6 +60,116 @@ static void statustext(struct control *c, uint8_t severity, const char *text)
 					   severity, t, 0, 0);
 	send_msg(c, &msg);
 	console(c, text);
+}
+
+static bool finite3(const double v[3])
+{
+	return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+}
+
+static double norm3(const double v[3])
+{
+	return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+/* ---- modes --------------------------------------------------------------------------------- */
+
+static void drives(struct control *c, bool on)
+{
+	for (unsigned i = 0; i < DB_LEGS; i++) {
+		if (on && !(c->legs_stopped & (1u << i)))
+			(void)hal_motor_enable(&c->hal->motor, i);
+		else
+			(void)hal_motor_disable(&c->hal->motor, i);
+	}
+}
+
+/* The one place the mode changes.  reason: for the operator ("failsafe leak", "command"). */
+static void set_mode(struct control *c, enum control_mode to, const char *reason)
+{
+	enum control_mode from = c->mode;
+	if (to == from)
+		return;
+	c->mode = to;
+	c->mode_since_us = c->now_us;
+	bool was = mode_armed(from), is = mode_armed(to);
+	if (is && !was) {
+		pid_reset(&c->depth_pid);
+		pid_reset(&c->roll_pid);
+		pid_reset(&c->pitch_pid);
+		pid_reset(&c->yaw_pid);
+		c->yaw_target_rad = c->yaw_rad;
+		c->roll_target_rad = c->pitch_target_rad = 0;
+		c->attitude_target = false;
+		c->surge_cmd = c->yaw_rate_cmd = 0;
+		/* Vision silence counts from arming if it has not spoken since. */
+		if (!c->vision_seen)
+			c->vision_heartbeat_us = c->now_us;
+		for (unsigned i = 0; i < DB_LEGS; i++) {
+			c->leg_hold_rad[i] = c->motor[i].angle_rad;
+			c->drive_ok_us[i] = c->now_us;
+		}
+		swim_init(&c->swim, &c->cfg->swim);
+		drives(c, true);
+	} else if (!is && was) {
+		drives(c, false);
+	}
+	if (to == CONTROL_MODE_SURFACE)
+		c->depth_target_m = 0;
+	if (to != CONTROL_MODE_SWIM)
+		c->surge_cmd = 0;
+	char line[HAL_CONSOLE_LINE_MAX];
+	snprintf(line, sizeof line, "mode %s (%s)", mode_name(to), reason);
+	statustext(c, to == CONTROL_MODE_FAULT ? MAV_SEVERITY_CRITICAL : MAV_SEVERITY_NOTICE, line);
+}
+
+/* What the failsafes currently forbid: a mode less cautious than their action. */
+static const char *failsafe_forbids(const struct control *c, enum control_mode to)
+{
+	enum failsafe_action a = c->fsr.action;
+	if (!mode_armed(to))
+		return NULL; /* disarming is always allowed */
+	if (a >= FSA_STOP_ALL)
+		return "a failsafe stopped the drives: DISARM";
+	if (a >= FSA_SURFACE && to != CONTROL_MODE_SURFACE)
+		return "a failsafe is surfacing the robot";
+	if (a == FSA_HOVER && to == CONTROL_MODE_SWIM)
+		return "a failsafe holds the robot in HOVER";
+	return NULL;
+}
+
+int control_request_mode(struct control *c, enum control_mode to, const char **why)
+{
+	const char *w = NULL;
+	if (!mode_transition_allowed(c->mode, to, &w))
+		goto refuse;
+	if (to == CONTROL_MODE_IDLE && !mode_armed(c->mode)) {
+		if (!c->imu_ok || !c->depth_ok) {
+			w = "depth or IMU not ready";
+			goto refuse;
+		}
+		if (c->leak || c->kill) {
+			w = c->leak ? "leak detected" : "kill switch out";
+			goto refuse;
+		}
+		if (c->battery_v > 0 && c->battery_v < c->cfg->failsafe.battery_critical_v) {
+			w = "battery critical";
+			goto refuse;
+		}
+	}
+	if (to == CONTROL_MODE_WALK) {
+		w = "the walk gait is not built yet";
+		goto refuse;
+	}
+	if ((w = failsafe_forbids(c, to)))
+		goto refuse;
+	set_mode(c, to, "command");
+	return 0;
+refuse:
+	if (why)
+		*why = w;
+	c->count.commands_refused++;
+	return -EPERM;
 }
 
 /* ---- jobs ---------------------------------------------------------------------------------- */
@@ -51,22 +182,60 @@ static void quat_to_euler(const double q[4], double *roll, double *pitch, double
 	*yaw = atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z));
 }
 
-static void job_sensors(struct control *c, uint64_t now_us)
+static bool imu_plausible(const struct hal_imu_sample *s)
 {
+	const double *q = s->q_ned_frd;
+	double qn = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+	return isfinite(qn) && fabs(qn - 1) < IMU_QUAT_NORM_TOL && finite3(s->gyro_rad_s) &&
+	       finite3(s->accel_m_s2) && norm3(s->gyro_rad_s) < IMU_MAX_RATE_RAD_S &&
+	       norm3(s->accel_m_s2) < IMU_MAX_ACCEL_M_S2;
+}
+
+static void sensors_imu(struct control *c, uint64_t now_us)
+{
+	const struct failsafe_config *k = &c->cfg->failsafe;
 	struct hal_imu_sample s;
 	int rc = hal_imu_read(&c->hal->imu, &s);
-	if (rc == 0) {
+	if (rc == 0 && imu_plausible(&s)) {
+		/* A new sample must show a new measurement: a hung filter repeats bit-identical
+		 * values with a fresh sequence number, which no live sensor's noise ever does. */
+		bool fresh = s.seq != c->imu_seq &&
+			     (memcmp(s.gyro_rad_s, c->imu.gyro_rad_s, sizeof s.gyro_rad_s) ||
+			      memcmp(s.accel_m_s2, c->imu.accel_m_s2, sizeof s.accel_m_s2));
+		if (fresh || !c->imu_valid) {
+			c->imu_seq = s.seq;
+			c->imu_seq_us = now_us;
+		}
 		c->imu = s;
 		c->imu_valid = true;
 		quat_to_euler(s.q_ned_frd, &c->roll_rad, &c->pitch_rad, &c->yaw_rad);
+	} else if (rc == 0) {
+		c->count.imu_rejected++;
+		c->imu_ok = false;
+		return;
 	} else if (rc != -EAGAIN) {
 		c->count.imu_errors++;
+		c->imu_ok = false;
+		return;
 	}
+	c->imu_ok = c->imu_valid && (double)(now_us - c->imu_seq_us) <= k->imu_timeout_s * 1e6;
+	if (c->imu_ok)
+		c->imu_ok_us = now_us;
+	else if (c->imu_valid)
+		c->imu_ok_us = c->imu_seq_us; /* frozen: untrustworthy since its last new measurement */
+}
 
+static void sensors_depth(struct control *c, uint64_t now_us)
+{
+	const struct control_config *k = c->cfg;
 	struct hal_depth_sample d;
-	rc = hal_depth_read(&c->hal->depth, &d);
+	int rc = hal_depth_read(&c->hal->depth, &d);
 	if (rc == 0 && d.seq != c->depth_seq) {
-		const struct control_config *k = c->cfg;
+		if (!isfinite(d.pressure_pa) || d.pressure_pa < DEPTH_MIN_PA || d.pressure_pa >= DEPTH_MAX_PA) {
+			c->count.depth_rejected++;
+			c->depth_ok = false;
+			return;
+		}
 		double depth = (d.pressure_pa - k->surface_pressure_pa) /
 			       (k->water_density_kg_m3 * k->gravity_m_s2);
 		if (c->depth_valid && d.timestamp_us > c->depth_time_us) {
@@ -75,16 +244,56 @@ static void job_sensors(struct control *c, uint64_t now_us)
 			double a = dt / (k->depth_rate_tau_s + dt);
 			c->depth_rate_m_s += a * (raw_rate - c->depth_rate_m_s);
 		}
+		if (d.pressure_pa != c->depth_last_pa || !c->depth_valid)
+			c->depth_change_us = now_us;
+		c->depth_last_pa = d.pressure_pa;
 		c->depth_m = depth;
 		c->depth_seq = d.seq;
+		c->depth_seq_us = now_us;
 		c->depth_time_us = d.timestamp_us;
 		c->pressure_pa = d.pressure_pa;
 		c->water_temp_c = d.temperature_c;
 		c->depth_valid = true;
 	} else if (rc != 0 && rc != -EAGAIN) {
 		c->count.depth_errors++;
+		c->depth_ok = false;
+		return;
 	}
-	(void)now_us;
+	const struct failsafe_config *f = &k->failsafe;
+	bool fresh = (double)(now_us - c->depth_seq_us) <= f->depth_timeout_s * 1e6;
+	bool moving = f->depth_stuck_s <= 0 || (double)(now_us - c->depth_change_us) <= f->depth_stuck_s * 1e6;
+	c->depth_ok = c->depth_valid && fresh && moving;
+	if (c->depth_ok)
+		c->depth_ok_us = now_us;
+	else if (c->depth_valid && fresh)
+		c->depth_ok_us = c->depth_change_us; /* stuck: untrustworthy since it stopped changing */
+}
+
+static void job_sensors(struct control *c, uint64_t now_us)
+{
+	sensors_imu(c, now_us);
+	sensors_depth(c, now_us);
+	double tmax = -INFINITY;
+	for (unsigned i = 0; i < DB_LEGS; i++) {
+		struct hal_motor_state m;
+		int rc = hal_motor_read(&c->hal->motor, i, &m);
+		if (rc == 0) {
+			c->motor[i] = m;
+			if (m.status != HAL_MOTOR_FAULT)
+				c->drive_ok_us[i] = now_us;
+			if (isfinite(m.temperature_c) && m.temperature_c > tmax)
+				tmax = m.temperature_c;
+		} else if (rc != -EAGAIN) {
+			c->count.motor_errors++;
+		}
+	}
+	c->max_drive_temp_c = tmax;
+	int v = 0;
+	c->leak = hal_gpio_get(&c->hal->gpio, HAL_GPIO_LEAK, &v) == 0 && v;
+	c->kill = hal_gpio_get(&c->hal->gpio, HAL_GPIO_KILL, &v) == 0 && v;
+	struct hal_power_sample p;
+	if (hal_power_read(&c->hal->power, &p) == 0 && isfinite(p.battery_v))
+		c->battery_v = p.battery_v;
 }
 
 static void on_message(void *user, const mavlink_message_t *msg)
@@ -105,66 +314,184 @@ static void job_link_rx(struct control *c, uint64_t now_us)
 	}
 }
 
-static void set_mode(struct control *c, enum control_mode mode)
+static void announce_failsafes(struct control *c, const struct failsafe_result *r)
 {
-	if (mode == c->mode)
-		return;
-	c->mode = mode;
-	if (mode == CONTROL_MODE_SWIM) {
-		for (unsigned i = 0; i < DB_LEGS; i++)
-			(void)hal_motor_enable(&c->hal->motor, i);
-		pid_reset(&c->depth_pid);
-		statustext(c, MAV_SEVERITY_NOTICE, "mode SWIM: armed");
-	} else {
-		for (unsigned i = 0; i < DB_LEGS; i++)
-			(void)hal_motor_disable(&c->hal->motor, i);
-		statustext(c, MAV_SEVERITY_NOTICE, "mode DISARMED");
+	char line[HAL_CONSOLE_LINE_MAX];
+	for (unsigned id = 0; id < FS_COUNT; id++) {
+		const struct failsafe_info *fi = &failsafe_table[id];
+		if (id == FS_PILOT_INPUT)
+			continue; /* routine: a command simply stopped coming */
+		if (r->newly_raised & (1u << id)) {
+			snprintf(line, sizeof line, "failsafe %s: %s", fi->name, failsafe_action_name(fi->action));
+			statustext(c, fi->action >= FSA_SURFACE ? MAV_SEVERITY_CRITICAL : MAV_SEVERITY_WARNING, line);
+		} else if (r->newly_cleared & (1u << id)) {
+			snprintf(line, sizeof line, "failsafe %s cleared", fi->name);
+			statustext(c, MAV_SEVERITY_INFO, line);
+		}
 	}
 }
 
-/* The control stack never trusts the vision stack to stay alive: it acts on its silence. */
+/* The control stack never trusts the vision stack (or anything else) to stay alive: every
+ * failsafe is judged here from this stack's own measurements. */
 static void job_safety(struct control *c, uint64_t now_us)
 {
 	const struct control_config *k = c->cfg;
-	if (c->surge_cmd != 0 && now_us - c->surge_time_us > (uint64_t)(k->command_timeout_s * 1e6))
-		c->surge_cmd = 0;
-	bool lost = c->vision_seen &&
-		    now_us - c->vision_heartbeat_us > (uint64_t)(k->vision_timeout_s * 1e6);
-	if (lost && !c->vision_lost && c->mode == CONTROL_MODE_SWIM) {
-		c->depth_target_m = 0;
-		c->surge_cmd = 0;
-		statustext(c, MAV_SEVERITY_WARNING, "failsafe: vision link lost, surfacing");
+	bool armed = mode_armed(c->mode);
+	struct failsafe_inputs in = {
+		.now_us = now_us,
+		.armed = armed,
+		.vision_seen = c->vision_seen,
+		.gcs_seen = c->gcs_seen,
+		.vision_heartbeat_us = k->vision_required ? c->vision_heartbeat_us : now_us,
+		.gcs_heartbeat_us = c->gcs_heartbeat_us,
+		.motion_active = c->surge_cmd != 0 || c->yaw_rate_cmd != 0,
+		.motion_cmd_us = c->motion_us,
+		.leak = c->leak,
+		.kill = c->kill,
+		.imu_ok = c->imu_ok,
+		.imu_ok_us = c->imu_ok_us,
+		.depth_ok = c->depth_ok,
+		.depth_ok_us = c->depth_ok_us,
+		.battery_v = c->battery_v,
+		.depth_m = c->depth_m,
+		.max_drive_temp_c = c->max_drive_temp_c,
+		.roll_rad = c->roll_rad,
+		.pitch_rad = c->pitch_rad,
+		.overrun_alarm = false,
+	};
+	memcpy(in.drive_ok_us, c->drive_ok_us, sizeof in.drive_ok_us);
+	if (!armed)
+		failsafe_disarmed(&c->fs, &in);
+	struct failsafe_result r;
+	failsafe_update(&c->fs, &in, &r);
+	c->fsr = r;
+	announce_failsafes(c, &r);
+
+	/* Warnings that are not failsafes. */
+	if (armed && !c->temp_warned && c->max_drive_temp_c > k->drive_temp_warn_c) {
+		statustext(c, MAV_SEVERITY_WARNING, "drive temperature high");
+		c->temp_warned = true;
 	}
-	c->vision_lost = lost;
+
+	/* Legs the failsafes took out stay powered down (the gait swims on the others). */
+	uint8_t newly = r.failed_legs & (uint8_t)~c->legs_stopped;
+	for (unsigned i = 0; i < DB_LEGS; i++)
+		if (newly & (1u << i)) {
+			(void)hal_motor_disable(&c->hal->motor, i);
+			char line[HAL_CONSOLE_LINE_MAX];
+			snprintf(line, sizeof line, "leg %s stopped: drive failed", db_leg_name(i));
+			statustext(c, MAV_SEVERITY_CRITICAL, line);
+		}
+	c->legs_stopped |= newly;
+	if (!armed)
+		c->legs_stopped = r.failed_legs;
+
+	const bool open_depth = r.raised & ((1u << FS_DEPTH_SENSOR) | (1u << FS_OVERRUN));
+	c->open_loop_depth = open_depth;
+	c->open_loop_attitude = r.raised & (1u << FS_IMU);
+	switch (r.action) {
+	case FSA_KILL:
+		if (c->mode != CONTROL_MODE_FAULT && c->mode != CONTROL_MODE_DISARMED && c->mode != CONTROL_MODE_BOOT)
+			set_mode(c, CONTROL_MODE_FAULT, "failsafe kill");
+		break;
+	case FSA_STOP_ALL:
+		if (armed)
+			set_mode(c, CONTROL_MODE_FAULT, "failsafe: drives lost");
+		break;
+	case FSA_SURFACE:
+	case FSA_SURFACE_OPEN_LOOP:
+		if (armed && c->mode != CONTROL_MODE_SURFACE)
+			set_mode(c, CONTROL_MODE_SURFACE, "failsafe");
+		break;
+	case FSA_HOVER: /* stop where it is: only a robot on the move needs to */
+		if (c->mode == CONTROL_MODE_SWIM || c->mode == CONTROL_MODE_WALK)
+			set_mode(c, CONTROL_MODE_HOVER, "failsafe");
+		break;
+	default:
+		break;
+	}
+	if (r.newly_raised & (1u << FS_PILOT_INPUT))
+		c->surge_cmd = c->yaw_rate_cmd = 0;
+
+	/* Surfaced on a critical battery: power down there, where the diver can pick it up. */
+	if (c->mode == CONTROL_MODE_SURFACE && c->depth_m < k->surface_depth_m) {
+		if (!c->surfaced_since_us)
+			c->surfaced_since_us = now_us;
+		if ((r.raised & (1u << FS_BATTERY_CRITICAL)) &&
+		    (double)(now_us - c->surfaced_since_us) > SURFACED_DISARM_S * 1e6)
+			set_mode(c, CONTROL_MODE_DISARMED, "battery critical, surfaced");
+	} else {
+		c->surfaced_since_us = 0;
+	}
+}
+
+static void job_modes(struct control *c, uint64_t now_us)
+{
+	(void)now_us;
+	if (c->mode == CONTROL_MODE_BOOT && c->imu_ok && c->depth_ok)
+		set_mode(c, CONTROL_MODE_DISARMED, "sensors ready");
 }
 
 static void job_autopilot(struct control *c, uint64_t now_us)
 {
 	(void)now_us;
-	double dt = (double)c->period_us * 1e-6;
-	if (c->mode != CONTROL_MODE_SWIM || !c->depth_valid) {
-		c->heave_cmd = 0;
+	const struct control_config *k = c->cfg;
+	const double dt = (double)c->period_us * 1e-6;
+	struct control_efforts e = {0};
+	bool swimming = c->mode == CONTROL_MODE_SWIM || c->mode == CONTROL_MODE_HOVER ||
+			c->mode == CONTROL_MODE_SURFACE;
+	if (!swimming) {
+		c->eff = e;
 		return;
 	}
-	/* Positive output = push down; the swim mixer's heave is positive up. */
-	double down = pid_step(&c->depth_pid, c->depth_target_m - c->depth_m, c->depth_rate_m_s, dt);
-	c->heave_cmd = -down;
+	/* Depth: the PID's positive output pushes down; the efforts' heave is positive up. */
+	if (c->mode == CONTROL_MODE_SURFACE && (c->open_loop_depth || !c->depth_valid))
+		e.heave = k->open_loop_heave;
+	else if (c->depth_valid)
+		e.heave = -pid_step(&c->depth_pid, c->depth_target_m - c->depth_m, c->depth_rate_m_s, dt);
+	/* Attitude (NED/FRD): hold the targets; yaw follows the commanded rate. */
+	if (c->imu_ok && !c->open_loop_attitude) {
+		if (c->yaw_rate_cmd != 0)
+			c->yaw_target_rad = wrap_pi(c->yaw_target_rad + c->yaw_rate_cmd * dt);
+		const double *w = c->imu.gyro_rad_s;
+		e.roll = pid_step(&c->roll_pid, wrap_pi(c->roll_target_rad - c->roll_rad), w[0], dt);
+		e.pitch = pid_step(&c->pitch_pid, wrap_pi(c->pitch_target_rad - c->pitch_rad), w[1], dt);
+		e.yaw = pid_step(&c->yaw_pid, wrap_pi(c->yaw_target_rad - c->yaw_rad), w[2], dt);
+	} else {
+		e.yaw = clamp(c->yaw_rate_cmd / k->yaw_rate_max_rad_s, -1, 1); /* open loop */
+	}
+	e.surge = c->mode == CONTROL_MODE_SWIM ? c->surge_cmd : 0;
+	c->eff = e;
 }
 
 static void job_gait(struct control *c, uint64_t now_us)
 {
 	(void)now_us;
-	double dt = (double)c->period_us * 1e-6;
-	double surge = c->mode == CONTROL_MODE_SWIM ? c->surge_cmd : 0;
-	swim_step(&c->swim, surge, c->heave_cmd, dt, c->legs);
+	const double dt = (double)c->period_us * 1e-6;
+	if (c->mode == CONTROL_MODE_IDLE) {
+		/* Leg zeroing: bring every leg, slowly, to the rest pose (0: streamlined, back). */
+		for (unsigned i = 0; i < DB_LEGS; i++) {
+			double step = IDLE_LEG_RATE_RAD_S * dt, d = -c->leg_hold_rad[i];
+			double v = fabs(d) > step ? (d > 0 ? IDLE_LEG_RATE_RAD_S : -IDLE_LEG_RATE_RAD_S) : 0;
+			c->leg_hold_rad[i] += fabs(d) > step ? (d > 0 ? step : -step) : d;
+			c->legs[i].angle_rad = c->leg_hold_rad[i];
+			c->legs[i].velocity_rad_s = v;
+		}
+		return;
+	}
+	if (!mode_armed(c->mode))
+		return;
+	swim_step(&c->swim, c->eff.surge, c->eff.heave, dt, c->legs);
 }
 
 static void job_legs(struct control *c, uint64_t now_us)
 {
 	(void)now_us;
-	if (c->mode != CONTROL_MODE_SWIM)
+	if (!mode_armed(c->mode))
 		return;
 	for (unsigned i = 0; i < DB_LEGS; i++) {
+		if (c->legs_stopped & (1u << i))
+			continue;
 		struct hal_motor_cmd cmd = {
 			.angle_rad = c->legs[i].angle_rad,
 			.velocity_ff_rad_s = clamp(c->legs[i].velocity_rad_s, -c->robot->motor_max_speed_rad_s,
@@ -180,14 +507,37 @@ static void job_heartbeat(struct control *c, uint64_t now_us)
 {
 	(void)now_us;
 	uint8_t base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
-	if (c->mode == CONTROL_MODE_SWIM)
+	if (mode_armed(c->mode))
 		base |= MAV_MODE_FLAG_SAFETY_ARMED | MAV_MODE_FLAG_STABILIZE_ENABLED;
-	uint8_t state = c->mode == CONTROL_MODE_SWIM ? MAV_STATE_ACTIVE : MAV_STATE_STANDBY;
+	uint8_t state = c->mode == CONTROL_MODE_BOOT   ? MAV_STATE_BOOT
+			: c->mode == CONTROL_MODE_FAULT ? MAV_STATE_EMERGENCY
+			: c->fsr.action >= FSA_HOVER     ? MAV_STATE_CRITICAL
+			: mode_armed(c->mode)            ? MAV_STATE_ACTIVE
+							 : MAV_STATE_STANDBY;
 	uint8_t buf[MAVLINK_MAX_PACKET_LEN];
 	uint16_t len = db_mav_heartbeat(&c->mav, MAV_TYPE_SUBMARINE, MAV_AUTOPILOT_GENERIC, base,
 					(uint32_t)c->mode, state, buf);
 	if (hal_link_send(&c->hal->link, buf, len))
 		c->count.link_dropped_tx++;
+	/* SYS_STATUS: battery, and the failsafes as unhealthy "sensors" a ground station shows. */
+	mavlink_message_t msg;
+	uint32_t present = MAV_SYS_STATUS_SENSOR_3D_GYRO | MAV_SYS_STATUS_SENSOR_3D_ACCEL |
+			   MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS |
+			   MAV_SYS_STATUS_SENSOR_BATTERY;
+	uint32_t healthy = present;
+	if (!c->imu_ok)
+		healthy &= ~(uint32_t)(MAV_SYS_STATUS_SENSOR_3D_GYRO | MAV_SYS_STATUS_SENSOR_3D_ACCEL);
+	if (!c->depth_ok)
+		healthy &= ~(uint32_t)MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE;
+	if (c->legs_stopped)
+		healthy &= ~(uint32_t)MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS;
+	if (c->fsr.raised & ((1u << FS_BATTERY_LOW) | (1u << FS_BATTERY_CRITICAL)))
+		healthy &= ~(uint32_t)MAV_SYS_STATUS_SENSOR_BATTERY;
+	mavlink_msg_sys_status_pack_status(c->mav.sysid, c->mav.compid, db_mav_tx(&c->mav), &msg, present,
+					   present, healthy, 0, (uint16_t)clamp(c->battery_v * 1000, 0, 65535), -1,
+					   -1, 0, (uint16_t)clamp((double)c->count.link_dropped_tx, 0, 65535), 0,
+					   0, 0, 0, 0, 0, 0);
+	send_msg(c, &msg);
 }
 
 static void job_attitude(struct control *c, uint64_t now_us)
@@ -232,6 +582,7 @@ static const struct control_job {
 	{"sensors", job_sensors, EVERY_TICK},
 	{"link_rx", job_link_rx, EVERY_TICK},
 	{"safety", job_safety, EVERY_TICK},
+	{"modes", job_modes, EVERY_TICK},
 	{"autopilot", job_autopilot, EVERY_TICK},
 	{"gait", job_gait, EVERY_TICK},
 	{"legs", job_legs, EVERY_TICK},
@@ -256,14 +607,53 @@ static bool for_us(const struct control *c, uint8_t sys, uint8_t comp)
 	return (sys == 0 || sys == c->mav.sysid) && (comp == 0 || comp == c->mav.compid);
 }
 
+/* Answer a refused request: the ACK (when it was a command) and the reason in words. */
+static void refuse(struct control *c, const mavlink_message_t *msg, int command, const char *what,
+		   const char *why)
+{
+	if (command >= 0)
+		ack(c, msg, (uint16_t)command, MAV_RESULT_DENIED);
+	char line[HAL_CONSOLE_LINE_MAX];
+	snprintf(line, sizeof line, "%s refused: %s", what, why ? why : "not allowed");
+	statustext(c, MAV_SEVERITY_WARNING, line);
+}
+
+static void mode_command(struct control *c, const mavlink_message_t *msg, int command, uint32_t custom_mode)
+{
+	const char *why = NULL;
+	if (custom_mode >= CONTROL_MODE_COUNT) {
+		refuse(c, msg, command, "mode change", "unknown mode number");
+		return;
+	}
+	enum control_mode to = (enum control_mode)custom_mode;
+	if (control_request_mode(c, to, &why)) {
+		char what[32];
+		snprintf(what, sizeof what, "mode %s", mode_name(to));
+		refuse(c, msg, command, what, why);
+		return;
+	}
+	if (command >= 0)
+		ack(c, msg, (uint16_t)command, MAV_RESULT_ACCEPTED);
+}
+
+/* A motion or depth command in IDLE starts the swim: the robot moves when told to move. */
+static void start_swimming(struct control *c)
+{
+	if (c->mode == CONTROL_MODE_IDLE && !failsafe_forbids(c, CONTROL_MODE_SWIM))
+		set_mode(c, CONTROL_MODE_SWIM, "motion command");
+}
+
 void control_handle_message(struct control *c, const mavlink_message_t *msg, uint64_t now_us)
 {
 	char line[HAL_CONSOLE_LINE_MAX];
 	switch (msg->msgid) {
 	case MAVLINK_MSG_ID_HEARTBEAT:
-		if (msg->compid == DB_MAV_COMPID_VISION) {
+		if (msg->compid == DB_MAV_COMPID_VISION && msg->sysid == c->mav.sysid) {
 			c->vision_heartbeat_us = now_us;
 			c->vision_seen = true;
+		} else if (msg->sysid == DB_MAV_SYSID_GCS) {
+			c->gcs_heartbeat_us = now_us;
+			c->gcs_seen = true;
 		}
 		break;
 	case MAVLINK_MSG_ID_COMMAND_LONG: {
@@ -273,18 +663,42 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 			break;
 		if (cmd.command == MAV_CMD_COMPONENT_ARM_DISARM) {
 			bool arm = cmd.param1 > 0.5f;
-			if (arm && (!c->depth_valid || !c->imu_valid)) {
-				c->count.commands_refused++;
-				ack(c, msg, cmd.command, MAV_RESULT_TEMPORARILY_REJECTED);
-				statustext(c, MAV_SEVERITY_WARNING, "arm refused: depth or IMU not ready");
+			if (arm && mode_armed(c->mode)) {
+				ack(c, msg, cmd.command, MAV_RESULT_ACCEPTED); /* already armed */
 				break;
 			}
-			set_mode(c, arm ? CONTROL_MODE_SWIM : CONTROL_MODE_DISARMED);
+			const char *why = NULL;
+			if (control_request_mode(c, arm ? CONTROL_MODE_IDLE : CONTROL_MODE_DISARMED, &why)) {
+				if (arm) {
+					ack(c, msg, cmd.command, MAV_RESULT_TEMPORARILY_REJECTED);
+					snprintf(line, sizeof line, "arm refused: %s", why);
+					statustext(c, MAV_SEVERITY_WARNING, line);
+				} else {
+					ack(c, msg, cmd.command, c->mode == CONTROL_MODE_DISARMED ? MAV_RESULT_ACCEPTED
+												 : MAV_RESULT_DENIED);
+				}
+				break;
+			}
 			ack(c, msg, cmd.command, MAV_RESULT_ACCEPTED);
+		} else if (cmd.command == MAV_CMD_DO_SET_MODE) {
+			if (!((uint32_t)cmd.param1 & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) || !isfinite(cmd.param2) ||
+			    cmd.param2 < 0) {
+				refuse(c, msg, cmd.command, "mode change", "custom mode flag and number expected");
+				break;
+			}
+			mode_command(c, msg, cmd.command, (uint32_t)cmd.param2);
 		} else {
 			c->count.commands_refused++;
 			ack(c, msg, cmd.command, MAV_RESULT_UNSUPPORTED);
 		}
+		break;
+	}
+	case MAVLINK_MSG_ID_SET_MODE: {
+		mavlink_set_mode_t sm;
+		mavlink_msg_set_mode_decode(msg, &sm);
+		if (sm.target_system != c->mav.sysid)
+			break;
+		mode_command(c, msg, -1, sm.custom_mode);
 		break;
 	}
 	case MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: {
@@ -294,11 +708,15 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 		    (sp.type_mask & POSITION_TARGET_TYPEMASK_Z_IGNORE) || !isfinite(sp.z))
 			break;
 		double target = clamp(sp.z, 0, c->cfg->max_depth_m);
+		if (c->fsr.action >= FSA_SURFACE && target > 0)
+			break; /* surfacing on a failsafe: no deeper target until it clears */
 		if (fabs(target - c->depth_target_m) > 0.05) {
 			snprintf(line, sizeof line, "depth target %.2f m", target);
 			console(c, line);
 		}
 		c->depth_target_m = target;
+		if (target > 0)
+			start_swimming(c);
 		break;
 	}
 	case MAVLINK_MSG_ID_MANUAL_CONTROL: {
@@ -307,7 +725,45 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 		if (mc.target != 0 && mc.target != c->mav.sysid)
 			break;
 		c->surge_cmd = clamp(mc.x / 1000.0, -1, 1);
-		c->surge_time_us = now_us;
+		c->yaw_rate_cmd = clamp(mc.r / 1000.0, -1, 1) * c->cfg->yaw_rate_max_rad_s;
+		c->motion_us = now_us;
+		if (c->surge_cmd != 0)
+			start_swimming(c);
+		if (c->mode != CONTROL_MODE_SWIM)
+			c->surge_cmd = 0;
+		break;
+	}
+	case MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: {
+		mavlink_set_attitude_target_t at;
+		mavlink_msg_set_attitude_target_decode(msg, &at);
+		if (!for_us(c, at.target_system, at.target_component))
+			break;
+		if (!(at.type_mask & ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)) {
+			double q[4] = {at.q[0], at.q[1], at.q[2], at.q[3]}, r, p, y;
+			double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+			if (!isfinite(n) || n < 0.5)
+				break;
+			for (int i = 0; i < 4; i++)
+				q[i] /= n;
+			quat_to_euler(q, &r, &p, &y);
+			c->roll_target_rad = clamp(r, -0.5, 0.5);
+			c->pitch_target_rad = clamp(p, -0.8, 0.8);
+			c->yaw_target_rad = y;
+			c->attitude_target = true;
+		}
+		if (!(at.type_mask & ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE) && isfinite(at.body_yaw_rate)) {
+			c->yaw_rate_cmd = clamp(at.body_yaw_rate, -c->cfg->yaw_rate_max_rad_s, c->cfg->yaw_rate_max_rad_s);
+			c->motion_us = now_us;
+		}
+		if (!(at.type_mask & ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE) && isfinite(at.thrust)) {
+			/* thrust is the forward effort here (a swimmer has no throttle). */
+			c->surge_cmd = clamp(at.thrust, -1, 1);
+			c->motion_us = now_us;
+			if (c->surge_cmd != 0)
+				start_swimming(c);
+			if (c->mode != CONTROL_MODE_SWIM)
+				c->surge_cmd = 0;
+		}
 		break;
 	}
 	default:
@@ -331,6 +787,10 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 		return rc;
 	(void)db_mav_accept(&c->mav, DB_MAV_SYSID_GCS);
 	pid_init(&c->depth_pid, &cfg->depth_pid);
+	pid_init(&c->roll_pid, &cfg->roll_pid);
+	pid_init(&c->pitch_pid, &cfg->pitch_pid);
+	pid_init(&c->yaw_pid, &cfg->yaw_pid);
+	failsafe_init(&c->fs, &cfg->failsafe);
 	swim_init(&c->swim, &cfg->swim);
 	_Static_assert(N_JOBS <= sizeof c->job_period / sizeof c->job_period[0], "job table");
 	for (unsigned i = 0; i < N_JOBS; i++) {
@@ -339,7 +799,8 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 			memcpy(&r, (const char *)cfg + jobs[i].rate_hz_offset, sizeof r);
 		c->job_period[i] = r > 0 ? (uint32_t)fmax(1, llround(cfg->rate_hz / r)) : 1;
 	}
-	c->mode = CONTROL_MODE_DISARMED;
+	c->mode = CONTROL_MODE_BOOT;
+	c->battery_v = NAN;
 	for (unsigned i = 0; i < DB_LEGS; i++)
 		(void)hal_motor_disable(&hal->motor, i);
 	return 0;
@@ -356,5 +817,5 @@ void control_tick(struct control *c, uint64_t now_us)
 
 void control_stop(struct control *c)
 {
-	set_mode(c, CONTROL_MODE_DISARMED);
+	set_mode(c, CONTROL_MODE_DISARMED, "shutdown");
 }

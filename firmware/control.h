@@ -1,8 +1,11 @@
 /* SPDX-License-Identifier: Apache-2.0 */
 /*
  * The control stack's core: one call per tick runs every periodic job of the job table
- * (sensors -> link -> safety -> autopilot -> gait -> legs -> telemetry).  Time is an input
- * (now_us from the HAL clock); nothing here reads a clock, allocates or blocks.
+ * (sensors -> link -> safety -> modes -> autopilot -> gait -> legs -> telemetry).  Time is an
+ * input (now_us from the HAL clock); nothing here reads a clock, allocates or blocks.
+ *
+ * Modes (modes.h) are changed only through set_mode() in control.c; failsafes (failsafe.h)
+ * are evaluated every tick from what this stack measured itself.
  */
 #ifndef FW_CONTROL_H
 #define FW_CONTROL_H
@@ -13,7 +16,9 @@
 #include "control_config.h"
 #include "db_mav.h"
 #include "db_robot.h"
+#include "failsafe.h"
 #include "hal.h"
+#include "modes.h"
 #include "pid.h"
 #include "swim.h"
 
@@ -21,14 +26,18 @@
 extern "C" {
 #endif
 
-/* HEARTBEAT custom_mode values. */
-enum control_mode { CONTROL_MODE_DISARMED = 0, CONTROL_MODE_SWIM = 1 };
-
 struct control_counters {
 	uint64_t ticks;
-	uint64_t imu_errors, depth_errors, motor_errors;
+	uint64_t imu_errors, imu_rejected, depth_errors, depth_rejected, motor_errors;
 	uint64_t link_dropped_tx;
 	uint64_t commands_refused;
+};
+
+/* The five efforts the autopilot asks of the gait, each in [-1, 1].  Body FRD / NED
+ * conventions: surge + forward, heave + up (against NED z), roll + right side down, pitch + nose
+ * up, yaw + turning right (clockwise seen from above). */
+struct control_efforts {
+	double surge, heave, roll, pitch, yaw;
 };
 
 struct control {
@@ -40,27 +49,50 @@ struct control {
 	uint64_t now_us;       /* of the tick being run */
 
 	enum control_mode mode;
-	/* estimates */
+	uint64_t mode_since_us;
+	/* estimates and sensor health (job_sensors) */
 	struct hal_imu_sample imu;
-	bool imu_valid;
+	bool imu_valid;        /* a plausible sample has been read */
+	bool imu_ok;           /* ... and it is fresh */
+	uint64_t imu_ok_us;
+	uint32_t imu_seq;
+	uint64_t imu_seq_us;   /* when imu_seq last changed */
 	double roll_rad, pitch_rad, yaw_rad; /* NED, from the IMU quaternion */
 	double depth_m, depth_rate_m_s;
-	bool depth_valid;
+	bool depth_valid, depth_ok;
+	uint64_t depth_ok_us;
 	uint32_t depth_seq;
-	uint64_t depth_time_us;
+	uint64_t depth_time_us, depth_seq_us;
 	double pressure_pa, water_temp_c;
+	double depth_last_pa;
+	uint64_t depth_change_us; /* when the pressure reading last changed value */
+	struct hal_motor_state motor[DB_LEGS];
+	uint64_t drive_ok_us[DB_LEGS];
+	double max_drive_temp_c;
+	bool leak, kill;
+	double battery_v;
 	/* commands, with the time each was last refreshed */
 	double depth_target_m;
-	double surge_cmd;
-	uint64_t surge_time_us;
-	uint64_t vision_heartbeat_us;
-	bool vision_seen;
-	bool vision_lost;
+	double surge_cmd, yaw_rate_cmd;
+	uint64_t motion_us;
+	bool attitude_target;  /* SET_ATTITUDE_TARGET gave roll/pitch targets */
+	double roll_target_rad, pitch_target_rad, yaw_target_rad;
+	uint64_t vision_heartbeat_us, gcs_heartbeat_us;
+	bool vision_seen, gcs_seen;
+	/* safety */
+	struct failsafe fs;
+	struct failsafe_result fsr;
+	bool drive_warned[DB_LEGS];
+	bool temp_warned;
+	uint64_t surfaced_since_us;
 	/* control */
-	struct pid depth_pid;
-	double heave_cmd;
+	struct pid depth_pid, roll_pid, pitch_pid, yaw_pid;
+	struct control_efforts eff;
+	bool open_loop_depth, open_loop_attitude;
 	struct swim swim;
 	struct swim_leg legs[DB_LEGS];
+	double leg_hold_rad[DB_LEGS]; /* IDLE: where each leg is held */
+	uint8_t legs_stopped;         /* bit per leg the failsafes took out */
 	struct control_counters count;
 	/* job scheduling: period of each job in ticks */
 	uint32_t job_period[16];
@@ -81,6 +113,12 @@ void control_stop(struct control *c);
 
 /* Handle one received MAVLink message (the link job calls it; exposed for tests). */
 void control_handle_message(struct control *c, const mavlink_message_t *msg, uint64_t now_us);
+
+/*
+ * Ask for a mode, as a command would: 0 when done, -EPERM refused (why says why; the caller
+ * answers the sender).  The failsafes use the same path with force set.
+ */
+int control_request_mode(struct control *c, enum control_mode to, const char **why);
 
 #ifdef __cplusplus
 }

@@ -5,6 +5,7 @@
 
 #include <stdbool.h>
 
+#include "failsafe.h"
 #include "pid.h"
 #include "swim.h"
 
@@ -16,16 +17,27 @@ struct control_config {
 	char backend[16];
 	char sim_socket[108];
 	double rate_hz;
+	int rt_priority;           /* SCHED_FIFO priority 1..99; 0 = normal scheduling */
+	int rt_cpu;                /* CPU to pin the loop to; -1 = any */
+	bool lock_memory;          /* mlockall and a prefaulted stack */
+	int overrun_limit;         /* this many missed periods within overrun_window_s: failsafe */
+	double overrun_window_s;
 	char key_file[256];
 	bool allow_unsigned;
 	double command_timeout_s;  /* motion command older than this: surge 0 */
-	double vision_timeout_s;   /* no vision heartbeat this long: surface */
 	double water_density_kg_m3;
 	double surface_pressure_pa;
 	double gravity_m_s2;
 	struct pid_gains depth_pid;
 	double max_depth_m;
 	double depth_rate_tau_s;   /* low-pass of the depth rate estimate */
+	struct pid_gains roll_pid, pitch_pid, yaw_pid; /* attitude hold: effort per rad */
+	double yaw_rate_max_rad_s;   /* MANUAL_CONTROL r = +-1000 turns this fast */
+	struct failsafe_config failsafe;
+	double surface_depth_m;      /* shallower than this counts as at the surface */
+	double open_loop_heave;      /* up effort of open-loop surfacing, 0..1 */
+	double drive_temp_warn_c;
+	bool vision_required;        /* the vision-lost failsafe applies (off: a GCS flies it) */
 	struct swim_config swim;
 	double heartbeat_hz, attitude_hz, depth_hz;
 };

@@ -12,6 +12,7 @@ debs=(
   build-essential pkg-config python3 python3-venv
   libinih-dev libode-dev libopencv-dev libopencv-contrib-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libcairo2-dev rt-tests valgrind
 )
 
 missing=()

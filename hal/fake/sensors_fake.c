@@ -51,6 +51,16 @@ static int fake_gpio_set(struct hal_gpio *g, enum hal_gpio_line line, int value)
 }
 
 const struct hal_imu_ops fake_imu_ops = {.read = fake_imu_read};
+static int fake_power_read(struct hal_power *p, struct hal_power_sample *s)
+{
+	struct hal_fake *f = p->priv;
+	if (f->power_rc)
+		return f->power_rc;
+	*s = f->power;
+	return 0;
+}
+
+const struct hal_power_ops fake_power_ops = {.read = fake_power_read};
 const struct hal_depth_ops fake_depth_ops = {.read = fake_depth_read};
 const struct hal_gps_ops fake_gps_ops = {.read = fake_gps_read};
 const struct hal_gpio_ops fake_gpio_ops = {.get = fake_gpio_get, .set = fake_gpio_set};

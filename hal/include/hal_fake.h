@@ -32,6 +32,8 @@ struct hal_fake {
 	int imu_rc;
 	struct hal_depth_sample depth;
 	int depth_rc;
+	struct hal_power_sample power; /* battery: 16.4 V until a test changes it */
+	int power_rc;
 	struct hal_gps_fix gps;
 	int gps_rc;
 	int gpio[HAL_GPIO_LINES];
@@ -69,6 +71,21 @@ struct hal_fake *hal_fake_of(struct hal_board *b);
 int hal_fake_link_push(struct hal_fake *f, const void *data, size_t len);
 /* Queue an operator input line.  -ENOSPC when full. */
 int hal_fake_console_push(struct hal_fake *f, const char *line);
+
+/* Scale of the PNG of the display: HAL_DISPLAY_WIDTH x HAL_DISPLAY_HEIGHT -> 512 x 256 px. */
+#define HAL_FAKE_PNG_SCALE 4
+/*
+ * Save the last frame presented (f->fb; all dark before the first) as a PNG of
+ * HAL_FAKE_PNG_SCALE x the display, lit pixels white (0xffffff) and dark ones black, each display
+ * pixel an exact square (no smoothing), so a test can read it back pixel by pixel.  Uses cairo;
+ * for tests and tools, never from the control loop.
+ * @retval 0
+ * @retval -ENOMEM the image could not be made
+ * @retval -EIO    the file could not be written (path unwritable, disk full)
+ */
+int hal_fake_display_save_png(const struct hal_fake *f, const char *path);
+/* The same for any frame in the SSD1306 layout of hal_display.h. */
+int hal_fake_fb_save_png(const uint8_t fb[HAL_DISPLAY_FB_BYTES], const char *path);
 
 #ifdef __cplusplus
 }

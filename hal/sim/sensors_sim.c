@@ -54,6 +54,18 @@ static int sim_gps_read(struct hal_gps *g, struct hal_gps_fix *f)
 	return 0;
 }
 
+static int sim_power_read(struct hal_power *p, struct hal_power_sample *out)
+{
+	struct sim_session *s = p->priv;
+	if (!(s->step.battery_v > 0))
+		return -EAGAIN;
+	out->battery_v = s->step.battery_v;
+	out->current_a = 0.0 / 0.0; /* the simulated power board measures voltage only */
+	out->timestamp_us = s->step.time_us;
+	return 0;
+}
+
+const struct hal_power_ops sim_power_ops = {.read = sim_power_read};
 const struct hal_imu_ops sim_imu_ops = {.read = sim_imu_read};
 const struct hal_depth_ops sim_depth_ops = {.read = sim_depth_read};
 const struct hal_gpio_ops sim_gpio_ops = {.get = sim_gpio_get, .set = sim_gpio_set};

@@ -83,13 +83,17 @@ protected:
 	void run(int ticks)
 	{
 		for (int i = 0; i < ticks; i++) {
-			if (fake_->imu_rc == 0) {
+			// Live sensors are noisy: a bit-identical repeat is what a hung one sends.
+			const double dither = (tick_++ & 1) ? 1e-6 : -1e-6;
+			if (fake_->imu_rc == 0 && live_imu_) {
 				fake_->imu.seq++;
 				fake_->imu.timestamp_us = t_;
+				fake_->imu.gyro_rad_s[0] = dither;
 			}
-			if (fake_->depth_rc == 0) {
+			if (fake_->depth_rc == 0 && live_depth_) {
 				fake_->depth.seq++;
 				fake_->depth.timestamp_us = t_;
+				fake_->depth.pressure_pa = depth_pa_ + dither; // a micropascal
 			}
 			ASSERT_EQ(hal_clock_sleep_until(&board_.clock, t_), 0);
 			control_tick(&c_, t_);
@@ -98,6 +102,14 @@ protected:
 		}
 	}
 	void run_s(double seconds) { run((int)std::lround(seconds * 1e6 / (double)c_.period_us)); }
+	// As run_s, with the vision stack alive (a heartbeat every 0.5 s).
+	void run_alive(double seconds)
+	{
+		for (double done = 0; done < seconds - 1e-9; done += 0.5) {
+			vision_heartbeat();
+			run_s(std::fmin(0.5, seconds - done));
+		}
+	}
 
 	void drain()
 	{
@@ -123,7 +135,8 @@ protected:
 	}
 	void depth_ready(double depth_m)
 	{
-		fake_->depth.pressure_pa = pressure_at(depth_m);
+		depth_pa_ = pressure_at(depth_m);
+		fake_->depth.pressure_pa = depth_pa_;
 		fake_->depth.temperature_c = 18.5;
 		fake_->depth_rc = 0;
 	}
@@ -258,7 +271,7 @@ protected:
 		out_.clear();
 		arm_command(true);
 		run(1);
-		ASSERT_EQ(c_.mode, CONTROL_MODE_SWIM) << "arming failed; console:\n" << console();
+		ASSERT_EQ(c_.mode, CONTROL_MODE_IDLE) << "arming failed; console:\n" << console();
 		expect_one_ack(MAV_CMD_COMPONENT_ARM_DISARM, MAV_RESULT_ACCEPTED);
 		out_.clear();
 	}
@@ -272,13 +285,16 @@ protected:
 	db_mav vision_{};
 	db_mav *monitor_ = nullptr;
 	uint64_t t_ = 0;
+	unsigned tick_ = 0;
+	double depth_pa_ = 0;
+	bool live_imu_ = true, live_depth_ = true; // false: the sample stops changing
 	std::vector<mavlink_message_t> out_;
 	unsigned sent_ = 0;
 };
 
 TEST_F(Control, InitDisarmsAndNeedsKeyOrAllowUnsigned)
 {
-	EXPECT_EQ(c_.mode, CONTROL_MODE_DISARMED);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_BOOT) << "BOOT until the sensors read";
 	for (unsigned l = 0; l < DB_LEGS; l++)
 		EXPECT_FALSE(fake_->motor_enabled[l]) << db_leg_name(l);
 	control other;
@@ -294,7 +310,7 @@ TEST_F(Control, ArmRefusedUntilImuAndDepthReady)
 	arm_command(true);
 	run(5);
 	expect_one_ack(MAV_CMD_COMPONENT_ARM_DISARM, MAV_RESULT_TEMPORARILY_REJECTED);
-	EXPECT_EQ(c_.mode, CONTROL_MODE_DISARMED);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_BOOT);
 	EXPECT_EQ(c_.count.commands_refused, 1u);
 	EXPECT_EQ(statustexts(MAV_SEVERITY_WARNING).size(), 1u) << "a STATUSTEXT says why";
 	EXPECT_EQ(console_lines_with("arm refused"), 1) << "console:\n" << console();
@@ -310,19 +326,19 @@ TEST_F(Control, ArmRefusedUntilImuAndDepthReady)
 	arm_command(true);
 	run(5);
 	expect_one_ack(MAV_CMD_COMPONENT_ARM_DISARM, MAV_RESULT_TEMPORARILY_REJECTED);
-	EXPECT_EQ(c_.mode, CONTROL_MODE_DISARMED);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_BOOT);
 
-	// IMU and depth: accepted.
+	// IMU and depth: DISARMED by itself, then arming is accepted.
 	depth_ready(0.0);
 	run(5);
 	out_.clear();
 	arm_command(true);
 	run(5);
 	expect_one_ack(MAV_CMD_COMPONENT_ARM_DISARM, MAV_RESULT_ACCEPTED);
-	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_IDLE);
 	for (unsigned l = 0; l < DB_LEGS; l++)
 		EXPECT_TRUE(fake_->motor_enabled[l]) << db_leg_name(l) << " not enabled after arming";
-	EXPECT_EQ(console_lines_with("armed"), 1) << "console:\n" << console();
+	EXPECT_EQ(console_lines_with("mode IDLE"), 1) << "console:\n" << console();
 }
 
 TEST_F(Control, ArmRefusedWithDepthButNoImu)
@@ -332,7 +348,7 @@ TEST_F(Control, ArmRefusedWithDepthButNoImu)
 	arm_command(true);
 	run(2);
 	expect_one_ack(MAV_CMD_COMPONENT_ARM_DISARM, MAV_RESULT_TEMPORARILY_REJECTED);
-	EXPECT_EQ(c_.mode, CONTROL_MODE_DISARMED);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_BOOT);
 }
 
 TEST_F(Control, ArmedLegsEnabledAndCommandedEveryTick)
@@ -344,12 +360,12 @@ TEST_F(Control, ArmedLegsEnabledAndCommandedEveryTick)
 		EXPECT_EQ(fake_->motor_cmds[l], 0u) << db_leg_name(l) << " commanded while disarmed";
 	arm_command(true);
 	run(1);
-	ASSERT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	ASSERT_EQ(c_.mode, CONTROL_MODE_IDLE);
 	unsigned before[DB_LEGS];
 	for (unsigned l = 0; l < DB_LEGS; l++)
 		before[l] = fake_->motor_cmds[l];
 	const int kTicks = 250;
-	manual(1000); // swim forward, so the legs move
+	manual(1000); // swim forward, so the legs move: IDLE -> SWIM
 	for (int k = 0; k < kTicks; k++) {
 		run(1);
 		for (unsigned l = 0; l < DB_LEGS; l++) {
@@ -385,24 +401,24 @@ TEST_F(Control, ArmedLegsEnabledAndCommandedEveryTick)
 TEST_F(Control, DepthTargetDrivesHeave)
 {
 	arm_at(0.0); // at the surface: pressure = surface_pressure_pa
-	EXPECT_EQ(c_.depth_m, 0.0);
+	EXPECT_NEAR(c_.depth_m, 0.0, 1e-9);
 	depth_target(2.0f);
 	run(200);
 	EXPECT_EQ(c_.depth_target_m, 2.0);
-	EXPECT_LT(c_.heave_cmd, -0.5) << "2 m below: heave should push down (negative), got "
-				      << c_.heave_cmd;
-	EXPECT_GE(c_.heave_cmd, -1.0) << "heave is a fraction of full thrust";
+	EXPECT_LT(c_.eff.heave, -0.5) << "2 m below: heave should push down (negative), got "
+				      << c_.eff.heave;
+	EXPECT_GE(c_.eff.heave, -1.0) << "heave is a fraction of full thrust";
 	EXPECT_EQ(console_lines_with("depth target 2.00 m"), 1) << "console:\n" << console();
 
 	depth_ready(3.0); // now 1 m too deep
 	run(1000);
 	EXPECT_NEAR(c_.depth_m, 3.0, 1e-9);
-	EXPECT_GT(c_.heave_cmd, 0.5) << "at 3 m with target 2: heave should push up, got " << c_.heave_cmd;
-	EXPECT_LE(c_.heave_cmd, 1.0);
+	EXPECT_GT(c_.eff.heave, 0.5) << "at 3 m with target 2: heave should push up, got " << c_.eff.heave;
+	EXPECT_LE(c_.eff.heave, 1.0);
 
 	depth_ready(2.0); // on target, depth rate settled
 	run(1000);
-	EXPECT_NEAR(c_.heave_cmd, 0.0, 0.05) << "on target";
+	EXPECT_NEAR(c_.eff.heave, 0.0, 0.05) << "on target";
 }
 
 TEST_F(Control, DepthTargetClampedAndFiltered)
@@ -461,31 +477,43 @@ TEST_F(Control, ManualControlSurgeTimesOut)
 	EXPECT_EQ(c_.surge_cmd, 0.0);
 }
 
-TEST_F(Control, VisionHeartbeatLossSurfaces)
+TEST_F(Control, VisionHeartbeatLossHoversThenSurfaces)
 {
 	arm_at(2.0);
 	vision_heartbeat();
 	depth_target(2.0f);
 	run(1);
 	const uint64_t last_heartbeat = t_ - c_.period_us;
+	ASSERT_EQ(c_.mode, CONTROL_MODE_SWIM);
 	ASSERT_EQ(c_.depth_target_m, 2.0);
 	EXPECT_TRUE(c_.vision_seen);
-	run_s(cfg_.vision_timeout_s - 0.1);
-	EXPECT_EQ(c_.depth_target_m, 2.0) << "still within vision_timeout_s";
+	const double timeout_s = cfg_.failsafe.vision_timeout_s, surface_s = cfg_.failsafe.vision_surface_s;
+	run_s(timeout_s - 0.1);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "still within vision_timeout_s";
 	EXPECT_EQ(console_lines_with("failsafe"), 0) << "console:\n" << console();
 	run_s(0.2);
-	EXPECT_EQ(c_.depth_target_m, 0.0) << "no vision heartbeat for " << (t_ - last_heartbeat) * 1e-6
-					  << " s (timeout " << cfg_.vision_timeout_s << " s): surface";
-	EXPECT_TRUE(c_.vision_lost);
-	EXPECT_EQ(console_lines_with("failsafe"), 1) << "console:\n" << console();
-	std::vector<std::string> warn = statustexts(MAV_SEVERITY_WARNING);
-	ASSERT_EQ(warn.size(), 1u) << "one failsafe STATUSTEXT";
-	EXPECT_NE(warn[0].find("failsafe"), std::string::npos) << warn[0];
+	EXPECT_EQ(c_.mode, CONTROL_MODE_HOVER) << "no vision heartbeat for " << (t_ - last_heartbeat) * 1e-6
+					       << " s (timeout " << timeout_s << " s): hover";
+	EXPECT_EQ(c_.depth_target_m, 2.0) << "hover holds the depth";
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_VISION_LOST));
+	EXPECT_EQ(console_lines_with("failsafe vision_lost: hover"), 1) << "console:\n" << console();
+	run_s(surface_s - 0.2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_HOVER) << "the second timeout has not passed";
+	run_s(0.2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "vision_surface_s later: surface";
+	EXPECT_EQ(c_.depth_target_m, 0.0);
+	EXPECT_EQ(console_lines_with("failsafe vision_lost_long: surface"), 1) << "console:\n" << console();
+	std::vector<std::string> crit = statustexts(MAV_SEVERITY_CRITICAL);
+	ASSERT_FALSE(crit.empty()) << "the surfacing failsafe is a CRITICAL STATUSTEXT";
 	run(500);
-	EXPECT_LE(c_.heave_cmd, 1.0);
-	EXPECT_GT(c_.heave_cmd, 0.0) << "at 2 m with target 0: heave up, got " << c_.heave_cmd;
+	EXPECT_LE(c_.eff.heave, 1.0);
+	EXPECT_GT(c_.eff.heave, 0.0) << "at 2 m with target 0: heave up, got " << c_.eff.heave;
+	// Deeper targets are refused while it surfaces.
+	depth_target(3.0f);
+	run(2);
+	EXPECT_EQ(c_.depth_target_m, 0.0);
 	run_s(2.0);
-	EXPECT_EQ(console_lines_with("failsafe"), 1) << "reported once, not every tick";
+	EXPECT_EQ(console_lines_with("failsafe vision_lost_long"), 1) << "reported once, not every tick";
 }
 
 TEST_F(Control, VisionHeartbeatsKeepTheDive)
@@ -499,7 +527,8 @@ TEST_F(Control, VisionHeartbeatsKeepTheDive)
 	}
 	run(1);
 	EXPECT_EQ(c_.depth_target_m, 2.0);
-	EXPECT_FALSE(c_.vision_lost);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	EXPECT_EQ(c_.fsr.raised, 0u);
 	EXPECT_EQ(console_lines_with("failsafe"), 0) << "console:\n" << console();
 }
 
@@ -562,7 +591,7 @@ TEST_F(Control, TelemetryAtConfiguredRates)
 	bool armed = false;
 	for (const mavlink_message_t &m : of(MAVLINK_MSG_ID_HEARTBEAT)) {
 		mavlink_msg_heartbeat_decode(&m, &h);
-		armed |= (h.base_mode & MAV_MODE_FLAG_SAFETY_ARMED) && h.custom_mode == CONTROL_MODE_SWIM &&
+		armed |= (h.base_mode & MAV_MODE_FLAG_SAFETY_ARMED) && h.custom_mode == CONTROL_MODE_IDLE &&
 			 h.system_status == MAV_STATE_ACTIVE;
 	}
 	EXPECT_TRUE(armed) << "no armed HEARTBEAT after arming";
@@ -608,7 +637,7 @@ TEST_F(Control, AllowUnsignedConfigAcceptsUnsignedLink)
 	ASSERT_EQ(hal_clock_sleep_until(&board_.clock, t_), 0);
 	control_tick(&dev_control, t_);
 	drain();
-	EXPECT_EQ(dev_control.mode, CONTROL_MODE_SWIM);
+	EXPECT_EQ(dev_control.mode, CONTROL_MODE_IDLE);
 	expect_one_ack(MAV_CMD_COMPONENT_ARM_DISARM, MAV_RESULT_ACCEPTED);
 }
 
@@ -635,13 +664,13 @@ TEST_F(Control, GroundStationAcceptedOtherSystemsIgnored)
 	ASSERT_EQ(db_mav_init(&gcs, DB_MAV_SYSID_GCS, MAV_COMP_ID_MISSIONPLANNER, 3, kKey, false, kT0_us), 0);
 	arm_command(true, &gcs);
 	run(2);
-	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "GCS arm command";
+	EXPECT_EQ(c_.mode, CONTROL_MODE_IDLE) << "GCS arm command";
 	// A foreign system may not.
 	db_mav foreign;
 	ASSERT_EQ(db_mav_init(&foreign, 42, 1, 4, kKey, false, kT0_us), 0);
 	arm_command(false, &foreign);
 	run(2);
-	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "disarmed by system 42";
+	EXPECT_EQ(c_.mode, CONTROL_MODE_IDLE) << "disarmed by system 42";
 	EXPECT_EQ(c_.mav.stats.rx_foreign, 1u);
 }
 
@@ -659,6 +688,257 @@ TEST_F(Control, SensorErrorsCounted)
 	run(10);
 	EXPECT_EQ(c_.count.imu_errors, 10u);
 	EXPECT_EQ(c_.count.depth_errors, 10u);
+}
+
+// ---- modes and failsafes on the fake HAL ------------------------------------------------------
+
+// A dive in progress: armed, swimming at 2 m with the vision stack alive.
+#define DIVING()                                                                                           \
+	do {                                                                                               \
+		arm_at(2.0);                                                                               \
+		vision_heartbeat();                                                                        \
+		depth_target(2.0f);                                                                        \
+		run(10);                                                                                   \
+		ASSERT_EQ(c_.mode, CONTROL_MODE_SWIM) << console();                                        \
+		out_.clear();                                                                              \
+	} while (0)
+
+TEST_F(Control, ModeRequestsFollowTheTableAndRefusalsSayWhy)
+{
+	imu_ready();
+	depth_ready(0.5);
+	run(5);
+	ASSERT_EQ(c_.mode, CONTROL_MODE_DISARMED);
+	out_.clear();
+	// DISARMED -> SWIM: arm first.
+	command(MAV_CMD_DO_SET_MODE, (float)MAV_MODE_FLAG_CUSTOM_MODE_ENABLED);
+	run(1);
+	out_.clear();
+	{
+		db_mav_tick(&vision_, t_);
+		mavlink_message_t msg;
+		mavlink_msg_command_long_pack_status(vision_.sysid, vision_.compid, db_mav_tx(&vision_), &msg,
+						     DB_MAV_SYSID, DB_MAV_COMPID_CONTROL, MAV_CMD_DO_SET_MODE, 0,
+						     (float)MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, (float)CONTROL_MODE_SWIM,
+						     0, 0, 0, 0, 0);
+		push(vision_, msg);
+	}
+	run(1);
+	expect_one_ack(MAV_CMD_DO_SET_MODE, MAV_RESULT_DENIED);
+	ASSERT_EQ(statustexts(MAV_SEVERITY_WARNING).size(), 1u);
+	EXPECT_NE(statustexts(MAV_SEVERITY_WARNING)[0].find("ARM first"), std::string::npos)
+		<< statustexts(MAV_SEVERITY_WARNING)[0];
+	// Armed: IDLE -> HOVER -> SWIM -> SURFACE -> IDLE, each acknowledged.
+	out_.clear();
+	arm_command(true);
+	run(1);
+	for (control_mode m : {CONTROL_MODE_HOVER, CONTROL_MODE_SWIM, CONTROL_MODE_SURFACE, CONTROL_MODE_IDLE}) {
+		out_.clear();
+		const char *why = nullptr;
+		const std::string line = std::string("mode ") + mode_name(m) + " (command)";
+		int before = console_lines_with(line);
+		ASSERT_EQ(control_request_mode(&c_, m, &why), 0) << mode_name(m) << ": " << (why ? why : "");
+		EXPECT_EQ(c_.mode, m);
+		EXPECT_EQ(console_lines_with(line), before + 1) << console();
+	}
+	const char *why = nullptr;
+	EXPECT_EQ(control_request_mode(&c_, CONTROL_MODE_WALK, &why), -EPERM);
+	EXPECT_NE(std::string(why).find("walk"), std::string::npos) << why;
+	EXPECT_EQ(control_request_mode(&c_, CONTROL_MODE_BOOT, &why), -EPERM);
+	EXPECT_EQ(control_request_mode(&c_, CONTROL_MODE_IDLE, &why), -EPERM) << "already there";
+	// SURFACE gives the depth target 0.
+	depth_target(1.5f);
+	run(2);
+	ASSERT_EQ(control_request_mode(&c_, CONTROL_MODE_SURFACE, &why), 0);
+	EXPECT_EQ(c_.depth_target_m, 0.0);
+}
+
+TEST_F(Control, LeakSurfacesWithinATickAndLatches)
+{
+	DIVING();
+	fake_->gpio[HAL_GPIO_LEAK] = 1;
+	run(1);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "leak: surface at once";
+	EXPECT_EQ(c_.depth_target_m, 0.0);
+	EXPECT_EQ(console_lines_with("failsafe leak: surface"), 1) << console();
+	fake_->gpio[HAL_GPIO_LEAK] = 0;
+	run_alive(3);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "latched";
+	const char *why = nullptr;
+	EXPECT_EQ(control_request_mode(&c_, CONTROL_MODE_SWIM, &why), -EPERM);
+	EXPECT_NE(std::string(why).find("failsafe"), std::string::npos) << why;
+	// Disarmed and re-armed without a leak: clear again.
+	arm_command(false);
+	run(2);
+	ASSERT_EQ(c_.mode, CONTROL_MODE_DISARMED);
+	arm_command(true);
+	run(2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_IDLE) << console();
+	EXPECT_FALSE(c_.fsr.raised & (1u << FS_LEAK));
+}
+
+TEST_F(Control, KillSwitchStopsAllMotorsAndDoesNotSurface)
+{
+	DIVING();
+	fake_->gpio[HAL_GPIO_KILL] = 1;
+	run(1);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_FAULT);
+	for (unsigned l = 0; l < DB_LEGS; l++)
+		EXPECT_FALSE(fake_->motor_enabled[l]) << db_leg_name(l) << " still powered after the kill switch";
+	unsigned cmds = fake_->motor_cmds[0];
+	run(100);
+	EXPECT_EQ(fake_->motor_cmds[0], cmds) << "no leg commands in FAULT";
+	arm_command(true);
+	run(1);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_FAULT) << "a FAULT is left only by DISARM";
+}
+
+TEST_F(Control, FailedDriveStopsItsLegAndSurfacesOnTheRest)
+{
+	DIVING();
+	fake_->motor_ideal = false;
+	fake_->motor[DB_LEG_MR].status = HAL_MOTOR_FAULT;
+	run_s(0.04);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within drive_timeout_s";
+	run_s(0.02);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_EQ(c_.legs_stopped, 1u << DB_LEG_MR);
+	EXPECT_FALSE(fake_->motor_enabled[DB_LEG_MR]);
+	EXPECT_TRUE(fake_->motor_enabled[DB_LEG_FL]) << "the other legs keep swimming";
+	unsigned mr = fake_->motor_cmds[DB_LEG_MR], fl = fake_->motor_cmds[DB_LEG_FL];
+	run(50);
+	EXPECT_EQ(fake_->motor_cmds[DB_LEG_MR], mr) << "the stopped leg gets no commands";
+	EXPECT_EQ(fake_->motor_cmds[DB_LEG_FL], fl + 50);
+	EXPECT_EQ(console_lines_with("leg MR stopped"), 1) << console();
+	// Two more: more than max_failed_drives, so all stop.
+	fake_->motor[DB_LEG_FL].status = HAL_MOTOR_FAULT;
+	fake_->motor[DB_LEG_HL].status = HAL_MOTOR_FAULT;
+	run_s(0.1);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_FAULT);
+}
+
+TEST_F(Control, ImuNanOrFrozenSurfacesWithoutAttitudeHold)
+{
+	DIVING();
+	fake_->imu.gyro_rad_s[1] = NAN;
+	run_s(0.09);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within imu_timeout_s";
+	run_s(0.02);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_TRUE(c_.open_loop_attitude);
+	EXPECT_GT(c_.count.imu_rejected, 0u);
+	fake_->imu.gyro_rad_s[1] = 0;
+	run_alive(3);
+	EXPECT_FALSE(c_.fsr.raised & (1u << FS_IMU)) << "a good IMU clears it after clear_s";
+	// Frozen: seq advancing, values bit-identical.
+	arm_command(false);
+	run(1);
+	DIVING();
+	live_imu_ = false;
+	fake_->imu_rc = 0;
+	for (int i = 0; i < 120; i++) {
+		fake_->imu.seq++;
+		run(1);
+	}
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "a hung IMU filter repeating itself";
+}
+
+TEST_F(Control, DepthSensorStuckOrOutOfRangeSurfacesOpenLoop)
+{
+	DIVING();
+	live_depth_ = false; // bit-identical readings with a fresh seq
+	vision_heartbeat();
+	for (int i = 0; i < 1900; i++) {
+		if (i == 1000)
+			vision_heartbeat();
+		fake_->depth.seq++;
+		run(1);
+	}
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within depth_stuck_s";
+	for (int i = 0; i < 200; i++) {
+		fake_->depth.seq++;
+		run(1);
+	}
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_TRUE(c_.open_loop_depth);
+	EXPECT_NEAR(c_.eff.heave, cfg_.open_loop_heave, 1e-9) << "a fixed up effort";
+	// Out of range is rejected at once.
+	arm_command(false);
+	run(1);
+	live_depth_ = true;
+	DIVING();
+	depth_pa_ = 4e6;
+	run_s(0.6);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_GT(c_.count.depth_rejected, 0u);
+}
+
+TEST_F(Control, BatteryLowSurfacesCriticalDisarmsAtTheSurface)
+{
+	DIVING();
+	fake_->power.battery_v = 13.9;
+	run_alive(4.9);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within battery_low_s";
+	run_alive(0.2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	fake_->power.battery_v = 13.0;
+	run_alive(2.1);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_BATTERY_CRITICAL));
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "not yet at the surface";
+	depth_ready(0.1);
+	run_alive(2.5);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_DISARMED) << "surfaced on a critical battery: disarm";
+	arm_command(true);
+	run(2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_DISARMED) << "arming refused on a critical battery";
+}
+
+TEST_F(Control, DepthLimitTemperatureAndAttitudeSurface)
+{
+	DIVING();
+	depth_ready(cfg_.failsafe.depth_limit_m + 0.5);
+	run(2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_DEPTH_LIMIT));
+	arm_command(false);
+	run(1);
+	depth_ready(2.0);
+	DIVING();
+	fake_->motor_ideal = false;
+	for (unsigned l = 0; l < DB_LEGS; l++)
+		fake_->motor[l].status = HAL_MOTOR_ENABLED;
+	fake_->motor[DB_LEG_HL].temperature_c = cfg_.failsafe.temp_limit_c + 1;
+	run(2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_TEMPERATURE));
+	fake_->motor[DB_LEG_HL].temperature_c = 30;
+	arm_command(false);
+	run(1);
+	DIVING();
+	imu_ready(1.4); // rolled 80 degrees
+	run_s(cfg_.failsafe.attitude_s - 0.1);
+	vision_heartbeat();
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within attitude_s";
+	run_s(0.2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "capsized: surface";
+}
+
+TEST_F(Control, GroundStationSilenceOnlyWarns)
+{
+	DIVING();
+	db_mav gcs;
+	ASSERT_EQ(db_mav_init(&gcs, DB_MAV_SYSID_GCS, MAV_COMP_ID_MISSIONPLANNER, 3, kKey, false, kT0_us), 0);
+	db_mav_tick(&gcs, t_);
+	uint8_t buf[MAVLINK_MAX_PACKET_LEN];
+	uint16_t n = db_mav_heartbeat(&gcs, MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE, buf);
+	ASSERT_EQ(hal_fake_link_push(fake_, buf, n), 0);
+	for (int s = 0; s < 6; s++) {
+		run_s(1);
+		vision_heartbeat();
+	}
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_GCS_LOST));
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "a silent ground station is only a warning";
+	EXPECT_EQ(console_lines_with("failsafe gcs_lost: warn"), 1) << console();
 }
 
 } // namespace

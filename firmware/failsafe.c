@@ -1,0 +1,152 @@
+/* SPDX-License-Identifier: Apache-2.0 */
+#include "failsafe.h"
+
+#include <math.h>
+#include <string.h>
+
+const struct failsafe_info failsafe_table[FS_COUNT] = {
+	[FS_VISION_LOST] = {"vision_lost", FSA_HOVER, false, "no vision heartbeat for vision_timeout_s"},
+	[FS_VISION_LOST_LONG] = {"vision_lost_long", FSA_SURFACE, false,
+				 "no vision heartbeat for vision_timeout_s + vision_surface_s"},
+	[FS_GCS_LOST] = {"gcs_lost", FSA_WARN, false, "a ground station went silent for gcs_timeout_s"},
+	[FS_PILOT_INPUT] = {"pilot_input", FSA_NEUTRAL, false, "no motion command for command_timeout_s"},
+	[FS_LEAK] = {"leak", FSA_SURFACE, true, "leak line asserted"},
+	[FS_DRIVE] = {"drive", FSA_SURFACE, false, "a drive faulted or silent for drive_timeout_s"},
+	[FS_DRIVES_LOST] = {"drives_lost", FSA_STOP_ALL, true, "more than max_failed_drives drives failed"},
+	[FS_IMU] = {"imu", FSA_SURFACE, false, "IMU invalid, implausible or stale for imu_timeout_s"},
+	[FS_DEPTH_SENSOR] = {"depth_sensor", FSA_SURFACE_OPEN_LOOP, false,
+			     "depth invalid, out of range, stale for depth_timeout_s or stuck for depth_stuck_s"},
+	[FS_BATTERY_LOW] = {"battery_low", FSA_SURFACE, false, "battery below battery_low_v for battery_low_s"},
+	[FS_BATTERY_CRITICAL] = {"battery_critical", FSA_SURFACE, true,
+				 "battery below battery_critical_v for battery_critical_s"},
+	[FS_DEPTH_LIMIT] = {"depth_limit", FSA_SURFACE, false, "deeper than depth_limit_m"},
+	[FS_TEMPERATURE] = {"temperature", FSA_SURFACE, false, "a drive winding above temp_limit_c"},
+	[FS_ATTITUDE] = {"attitude", FSA_SURFACE, false, "|roll| or |pitch| beyond attitude_limit_deg for attitude_s"},
+	[FS_OVERRUN] = {"overrun", FSA_SURFACE_OPEN_LOOP, false, "overrun_limit missed periods within overrun_window_s"},
+	[FS_KILL] = {"kill", FSA_KILL, true, "kill switch pulled"},
+};
+
+const char *failsafe_action_name(enum failsafe_action a)
+{
+	static const char *const n[] = {"none", "warn", "neutral", "hover", "surface", "surface open-loop",
+					"stop all", "kill"};
+	return (unsigned)a < sizeof n / sizeof n[0] ? n[a] : "?";
+}
+
+void failsafe_init(struct failsafe *f, const struct failsafe_config *cfg)
+{
+	memset(f, 0, sizeof *f);
+	f->cfg = *cfg;
+}
+
+static bool older(uint64_t now_us, uint64_t then_us, double limit_s)
+{
+	return now_us > then_us && (double)(now_us - then_us) > limit_s * 1e6;
+}
+
+/* The trigger of each failsafe, this tick (before its delay). */
+static void triggers(const struct failsafe *f, const struct failsafe_inputs *in, bool t[FS_COUNT],
+		     uint8_t *failed_legs)
+{
+	const struct failsafe_config *k = &f->cfg;
+	const uint64_t now = in->now_us;
+	memset(t, 0, FS_COUNT * sizeof t[0]);
+	/* Vision: silence counts from its last heartbeat, or from arming if it never spoke while
+	 * the robot was armed (vision_heartbeat_us is then the arming time). */
+	t[FS_VISION_LOST] = in->armed && older(now, in->vision_heartbeat_us, k->vision_timeout_s);
+	t[FS_VISION_LOST_LONG] =
+		in->armed && older(now, in->vision_heartbeat_us, k->vision_timeout_s + k->vision_surface_s);
+	t[FS_GCS_LOST] = in->gcs_seen && older(now, in->gcs_heartbeat_us, k->gcs_timeout_s);
+	t[FS_PILOT_INPUT] = in->armed && in->motion_active && older(now, in->motion_cmd_us, k->command_timeout_s);
+	t[FS_LEAK] = in->leak;
+	uint8_t failed = 0;
+	for (unsigned i = 0; i < DB_LEGS; i++)
+		if (in->armed && older(now, in->drive_ok_us[i], k->drive_timeout_s))
+			failed |= (uint8_t)(1u << i);
+	*failed_legs = failed;
+	int nfailed = __builtin_popcount(failed | f->failed_legs);
+	t[FS_DRIVE] = nfailed > 0;
+	t[FS_DRIVES_LOST] = nfailed > k->max_failed_drives;
+	t[FS_IMU] = in->armed && !in->imu_ok && older(now, in->imu_ok_us, k->imu_timeout_s);
+	t[FS_DEPTH_SENSOR] = in->armed && !in->depth_ok && older(now, in->depth_ok_us, k->depth_timeout_s);
+	bool have_v = in->battery_v > 0;
+	t[FS_BATTERY_LOW] = in->armed && have_v && in->battery_v < k->battery_low_v;
+	t[FS_BATTERY_CRITICAL] = in->armed && have_v && in->battery_v < k->battery_critical_v;
+	t[FS_DEPTH_LIMIT] = in->armed && in->depth_ok && in->depth_m > k->depth_limit_m;
+	t[FS_TEMPERATURE] = in->armed && in->max_drive_temp_c > k->temp_limit_c;
+	t[FS_ATTITUDE] = in->armed && in->imu_ok &&
+			 (fabs(in->roll_rad) > k->attitude_limit_rad || fabs(in->pitch_rad) > k->attitude_limit_rad);
+	t[FS_OVERRUN] = in->armed && in->overrun_alarm;
+	t[FS_KILL] = in->kill;
+}
+
+/* How long a trigger must hold before its failsafe is raised. */
+static double delay_s(const struct failsafe_config *k, enum failsafe_id id)
+{
+	switch (id) {
+	case FS_BATTERY_LOW: return k->battery_low_s;
+	case FS_BATTERY_CRITICAL: return k->battery_critical_s;
+	case FS_ATTITUDE: return k->attitude_s;
+	default: return 0;
+	}
+}
+
+void failsafe_update(struct failsafe *f, const struct failsafe_inputs *in, struct failsafe_result *out)
+{
+	bool t[FS_COUNT];
+	uint8_t failed;
+	triggers(f, in, t, &failed);
+	const uint64_t now = in->now_us;
+	const uint32_t before = f->raised;
+	for (unsigned id = 0; id < FS_COUNT; id++) {
+		uint32_t bit = 1u << id;
+		if (t[id]) {
+			f->false_since_us[id] = 0;
+			if (!f->true_since_us[id])
+				f->true_since_us[id] = now ? now : 1;
+			if (!(f->raised & bit) && !older(now, f->true_since_us[id], delay_s(&f->cfg, id)) &&
+			    delay_s(&f->cfg, id) > 0)
+				continue;
+			f->raised |= bit;
+		} else {
+			f->true_since_us[id] = 0;
+			if (!(f->raised & bit) || failsafe_table[id].latched)
+				continue;
+			if (!f->false_since_us[id])
+				f->false_since_us[id] = now ? now : 1;
+			/* The pilot-input failsafe acts once (it zeroes the commands) and stands down at
+			 * once, so a fresh command is obeyed. */
+			if (id == FS_PILOT_INPUT || older(now, f->false_since_us[id], f->cfg.clear_s) ||
+			    f->cfg.clear_s <= 0)
+				f->raised &= ~bit;
+		}
+	}
+	/* A failed leg stays stopped until disarmed: a drive that flickers back is not trusted. */
+	if (in->armed)
+		f->failed_legs |= failed;
+	out->raised = f->raised;
+	out->newly_raised = f->raised & ~before;
+	out->newly_cleared = before & ~f->raised;
+	out->failed_legs = f->failed_legs;
+	out->action = FSA_NONE;
+	for (unsigned id = 0; id < FS_COUNT; id++)
+		if ((f->raised & (1u << id)) && failsafe_table[id].action > out->action)
+			out->action = failsafe_table[id].action;
+	if (f->raised & (1u << FS_TEMPERATURE))
+		f->temp_warned = true;
+}
+
+void failsafe_disarmed(struct failsafe *f, const struct failsafe_inputs *in)
+{
+	bool t[FS_COUNT];
+	uint8_t failed;
+	struct failsafe_inputs idle = *in;
+	idle.armed = false;
+	triggers(f, &idle, t, &failed);
+	for (unsigned id = 0; id < FS_COUNT; id++)
+		if (!t[id]) {
+			f->raised &= ~(1u << id);
+			f->true_since_us[id] = 0;
+		}
+	f->failed_legs = 0;
+}
