@@ -95,12 +95,14 @@ $(BUILD)/obj/test/%.o: EXTRA_CXXFLAGS = $(call pkg,$(PKGS_SIM) $(PKGS_TEST),--cf
 $(BUILD)/obj/hal/fake/%.o $(BUILD)/obj/tools/%.o: EXTRA_CFLAGS = $(call pkg,cairo,--cflags)
 $(BUILD)/obj/vision/%.o: EXTRA_CXXFLAGS = $(call pkg,opencv4,--cflags)
 
-$(BUILD)/obj/%.c.o: %.c | $(MAVGEN_STAMP)
+# The generated MAVLink headers come in through -isystem, which -MMD does not track: a dialect
+# change rebuilds every object (the stamp is a normal prerequisite, not order-only).
+$(BUILD)/obj/%.c.o: %.c $(MAVGEN_STAMP)
 	@mkdir -p $(@D)
 	@echo "  CC      $<"
 	@$(CC) $(CPPFLAGS) $(CFLAGS) $(EXTRA_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
-$(BUILD)/obj/%.cpp.o: %.cpp | $(MAVGEN_STAMP)
+$(BUILD)/obj/%.cpp.o: %.cpp $(MAVGEN_STAMP)
 	@mkdir -p $(@D)
 	@echo "  CXX     $<"
 	@$(CXX) $(CPPFLAGS) $(CXXFLAGS) $(EXTRA_CXXFLAGS) $(DEPFLAGS) -c $< -o $@

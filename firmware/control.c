@@ -17,8 +17,6 @@
 /* tunable: the pressures an MS5837-30BA can report (absolute). */
 #define DEPTH_MIN_PA 50000.0
 #define DEPTH_MAX_PA 3000000.0
-/* tunable: how fast IDLE brings the legs to the rest pose (leg zeroing). */
-#define IDLE_LEG_RATE_RAD_S 1.0
 /* tunable: time at the surface before a critical battery disarms. */
 #define SURFACED_DISARM_S 2.0
 
@@ -50,16 +48,27 @@ static void send_msg(struct control *c, const mavlink_message_t *msg)
 		c->count.link_dropped_tx++;
 }
 
-/* One event for the operator: console line and STATUSTEXT.  Events only, never every tick. */
-static void statustext(struct control *c, uint8_t severity, const char *text)
+/* One event for the operator, in three places: the console line, the OLED's event list and a
+ * STATUSTEXT to any ground station.  Events only, never every tick. */
+static void operator_say(struct control *c, enum operator_kind kind, uint8_t severity, const char *text)
 {
+	const struct operator_line *l = operator_event(&c->op, kind, severity, text, c->now_us);
+	if (!l)
+		return;
+	char line[HAL_CONSOLE_LINE_MAX + 1];
+	operator_console_line(l, line, sizeof line);
+	console(c, line);
 	mavlink_message_t msg;
 	char t[MAVLINK_MSG_STATUSTEXT_FIELD_TEXT_LEN] = {0};
-	memcpy(t, text, strnlen(text, sizeof t)); /* MAVLink: not NUL-terminated when full */
+	memcpy(t, l->text, strnlen(l->text, sizeof t)); /* MAVLink: not NUL-terminated when full */
 	mavlink_msg_statustext_pack_status(c->mav.sysid, c->mav.compid, db_mav_tx(&c->mav), &msg,
-					   severity, t, 0, 0);
+					   l->severity, t, 0, 0);
 	send_msg(c, &msg);
-	console(c, text);
+}
+
+static void statustext(struct control *c, uint8_t severity, const char *text)
+{
+	operator_say(c, OPERATOR_INFO, severity, text);
 }
 
 static bool finite3(const double v[3])
@@ -105,11 +114,17 @@ static void set_mode(struct control *c, enum control_mode to, const char *reason
 		/* Vision silence counts from arming if it has not spoken since. */
 		if (!c->vision_seen)
 			c->vision_heartbeat_us = c->now_us;
+		/* Leg zeroing starts from where the legs are. */
+		double start[DB_LEGS];
 		for (unsigned i = 0; i < DB_LEGS; i++) {
-			c->leg_hold_rad[i] = c->motor[i].angle_rad;
+			start[i] = isfinite(c->motor[i].angle_rad) ? c->motor[i].angle_rad : 0;
 			c->drive_ok_us[i] = c->now_us;
 		}
-		swim_init(&c->swim, &c->cfg->swim);
+		(void)gait_init(&c->gait, &c->cfg->gait.gait, start);
+		(void)leg_control_init(&c->leg, &c->cfg->gait.leg, c->robot);
+		for (unsigned i = 0; i < DB_LEGS; i++)
+			if (c->legs_stopped & (1u << i))
+				(void)gait_set_leg_enabled(&c->gait, i, false);
 		drives(c, true);
 	} else if (!is && was) {
 		drives(c, false);
@@ -156,10 +171,6 @@ int control_request_mode(struct control *c, enum control_mode to, const char **w
 			w = "battery critical";
 			goto refuse;
 		}
-	}
-	if (to == CONTROL_MODE_WALK) {
-		w = "the walk gait is not built yet";
-		goto refuse;
 	}
 	if ((w = failsafe_forbids(c, to)))
 		goto refuse;
@@ -383,6 +394,9 @@ static void job_safety(struct control *c, uint64_t now_us)
 			statustext(c, MAV_SEVERITY_CRITICAL, line);
 		}
 	c->legs_stopped |= newly;
+	for (unsigned i = 0; i < DB_LEGS; i++)
+		if (newly & (1u << i))
+			(void)gait_set_leg_enabled(&c->gait, i, false);
 	if (!armed)
 		c->legs_stopped = r.failed_legs;
 
@@ -464,24 +478,33 @@ static void job_autopilot(struct control *c, uint64_t now_us)
 	c->eff = e;
 }
 
+static enum gait_kind gait_of(enum control_mode m)
+{
+	switch (m) {
+	case CONTROL_MODE_SWIM: return GAIT_SWIM;
+	case CONTROL_MODE_HOVER: return GAIT_HOVER;
+	case CONTROL_MODE_SURFACE: return GAIT_SURFACE;
+	case CONTROL_MODE_WALK: return GAIT_WALK;
+	default: return GAIT_REST;
+	}
+}
+
 static void job_gait(struct control *c, uint64_t now_us)
 {
 	(void)now_us;
-	const double dt = (double)c->period_us * 1e-6;
-	if (c->mode == CONTROL_MODE_IDLE) {
-		/* Leg zeroing: bring every leg, slowly, to the rest pose (0: streamlined, back). */
-		for (unsigned i = 0; i < DB_LEGS; i++) {
-			double step = IDLE_LEG_RATE_RAD_S * dt, d = -c->leg_hold_rad[i];
-			double v = fabs(d) > step ? (d > 0 ? IDLE_LEG_RATE_RAD_S : -IDLE_LEG_RATE_RAD_S) : 0;
-			c->leg_hold_rad[i] += fabs(d) > step ? (d > 0 ? step : -step) : d;
-			c->legs[i].angle_rad = c->leg_hold_rad[i];
-			c->legs[i].velocity_rad_s = v;
-		}
-		return;
-	}
 	if (!mode_armed(c->mode))
 		return;
-	swim_step(&c->swim, c->eff.surge, c->eff.heave, dt, c->legs);
+	const double dt = (double)c->period_us * 1e-6;
+	enum gait_kind want = gait_of(c->mode);
+	if (gait_current(&c->gait) != want && c->gait.pending != want)
+		(void)gait_set(&c->gait, want); /* continuous: the gait hands each leg over */
+	struct gait_cmd cmd = {
+		.surge = c->eff.surge, .heave = c->eff.heave, .pitch = c->eff.pitch,
+		.roll = c->eff.roll, .yaw = c->eff.yaw,
+	};
+	if (c->mode == CONTROL_MODE_WALK)
+		cmd.surge = c->surge_cmd;
+	gait_step(&c->gait, &cmd, dt, c->legs);
 }
 
 static void job_legs(struct control *c, uint64_t now_us)
@@ -489,15 +512,12 @@ static void job_legs(struct control *c, uint64_t now_us)
 	(void)now_us;
 	if (!mode_armed(c->mode))
 		return;
+	const double dt = (double)c->period_us * 1e-6;
 	for (unsigned i = 0; i < DB_LEGS; i++) {
 		if (c->legs_stopped & (1u << i))
 			continue;
-		struct hal_motor_cmd cmd = {
-			.angle_rad = c->legs[i].angle_rad,
-			.velocity_ff_rad_s = clamp(c->legs[i].velocity_rad_s, -c->robot->motor_max_speed_rad_s,
-						   c->robot->motor_max_speed_rad_s),
-			.torque_limit_n_m = c->robot->motor_max_torque_n_m,
-		};
+		struct hal_motor_cmd cmd;
+		c->leg_flags[i] = leg_control_step(&c->leg, i, &c->legs[i], &c->motor[i], dt, &cmd);
 		if (hal_motor_command(&c->hal->motor, i, &cmd))
 			c->count.motor_errors++;
 	}
@@ -552,6 +572,22 @@ static void job_attitude(struct control *c, uint64_t now_us)
 	send_msg(c, &msg);
 }
 
+/* The OLED: its header follows the state every tick (compares only); a redraw happens when
+ * something shown changed, at most at the display rate. */
+static void job_display(struct control *c, uint64_t now_us)
+{
+	const struct failsafe_config *k = &c->cfg->failsafe;
+	double full_v = 16.8; /* tunable: a full 4S Li-ion pack */
+	double frac = c->battery_v > 0 ? clamp((c->battery_v - k->battery_critical_v) / (full_v - k->battery_critical_v), 0, 1)
+				       : NAN;
+	operator_status(&c->op, mode_name(c->mode), c->depth_valid ? c->depth_m : NAN, frac, c->fsr.action >= FSA_HOVER);
+	if (operator_render_due(&c->op, now_us)) {
+		operator_render(&c->op, c->fb);
+		if (hal_display_present(&c->hal->display, c->fb) == -EBUSY)
+			operator_invalidate(&c->op);
+	}
+}
+
 static void job_depth_telemetry(struct control *c, uint64_t now_us)
 {
 	if (!c->depth_valid)
@@ -586,6 +622,7 @@ static const struct control_job {
 	{"autopilot", job_autopilot, EVERY_TICK},
 	{"gait", job_gait, EVERY_TICK},
 	{"legs", job_legs, EVERY_TICK},
+	{"display", job_display, offsetof(struct control_config, display_hz)},
 	{"heartbeat", job_heartbeat, offsetof(struct control_config, heartbeat_hz)},
 	{"attitude", job_attitude, offsetof(struct control_config, attitude_hz)},
 	{"depth", job_depth_telemetry, offsetof(struct control_config, depth_hz)},
@@ -766,6 +803,17 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 		}
 		break;
 	}
+	case MAVLINK_MSG_ID_DIVEBUDDY_OPERATOR_TEXT: {
+		mavlink_divebuddy_operator_text_t ot;
+		mavlink_msg_divebuddy_operator_text_decode(msg, &ot);
+		if (!for_us(c, ot.target_system, ot.target_component) || ot.kind > OPERATOR_CLEAR)
+			break;
+		char text[sizeof ot.text + 1];
+		memcpy(text, ot.text, sizeof ot.text);
+		text[sizeof ot.text] = '\0';
+		operator_say(c, (enum operator_kind)ot.kind, operator_kind_severity((enum operator_kind)ot.kind), text);
+		break;
+	}
 	default:
 		break;
 	}
@@ -791,7 +839,10 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 	pid_init(&c->pitch_pid, &cfg->pitch_pid);
 	pid_init(&c->yaw_pid, &cfg->yaw_pid);
 	failsafe_init(&c->fs, &cfg->failsafe);
-	swim_init(&c->swim, &cfg->swim);
+	operator_init(&c->op, cfg->display_hz);
+	double rest[DB_LEGS] = {0};
+	if (gait_init(&c->gait, &cfg->gait.gait, rest) || leg_control_init(&c->leg, &cfg->gait.leg, robot))
+		return -EINVAL;
 	_Static_assert(N_JOBS <= sizeof c->job_period / sizeof c->job_period[0], "job table");
 	for (unsigned i = 0; i < N_JOBS; i++) {
 		double r = 0;

@@ -19,8 +19,10 @@
 #include "failsafe.h"
 #include "hal.h"
 #include "modes.h"
+#include "operator.h"
+#include "gait.h"
+#include "leg.h"
 #include "pid.h"
-#include "swim.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -89,11 +91,15 @@ struct control {
 	struct pid depth_pid, roll_pid, pitch_pid, yaw_pid;
 	struct control_efforts eff;
 	bool open_loop_depth, open_loop_attitude;
-	struct swim swim;
-	struct swim_leg legs[DB_LEGS];
-	double leg_hold_rad[DB_LEGS]; /* IDLE: where each leg is held */
-	uint8_t legs_stopped;         /* bit per leg the failsafes took out */
+	struct gait gait;
+	struct leg_control leg;
+	struct leg_target legs[DB_LEGS]; /* the gait's setpoints this tick */
+	unsigned leg_flags[DB_LEGS];     /* what leg control clamped (LEG_CLAMP_*) */
+	uint8_t legs_stopped;            /* bit per leg the failsafes took out */
 	struct control_counters count;
+	/* operator feedback: console, OLED, STATUSTEXT */
+	struct operator_feed op;
+	uint8_t fb[HAL_DISPLAY_FB_BYTES];
 	/* job scheduling: period of each job in ticks */
 	uint32_t job_period[16];
 };

@@ -73,16 +73,12 @@ static const struct db_config_key keys[] = {
 	 "the vision-lost failsafe applies (false: a ground station flies the robot)"},
 	D("surface", "depth_m", surface_depth_m, 0.01, 2, "0.3", "shallower counts as surfaced"),
 	D("surface", "open_loop_heave", open_loop_heave, 0, 1, "0.6", "up effort without depth feedback"),
-	D("swim", "frequency_hz", swim.frequency_hz, 0.1, 5, NULL, "Hz"),
-	D("swim", "amplitude_max_rad", swim.amplitude_max_rad, 0, 1.5, NULL, "rad"),
-	D("swim", "hover_bias", swim.hover_bias, 0, 1, NULL, "fraction of full thrust"),
-	{"swim", "phase_rad", DB_CONFIG_DOUBLES, OFF(swim.phase_rad), DB_LEGS, -7, 7, NULL,
-	 "one per leg, FL ML HL FR MR HR"},
-	D("swim", "offset_rate_rad_s", swim.offset_rate_rad_s, 0.01, 100, NULL, "rad/s"),
-	D("swim", "amplitude_rate_rad_s", swim.amplitude_rate_rad_s, 0.01, 100, NULL, "rad/s"),
+	{"gait", "file", DB_CONFIG_STRING, OFF(gait_file), SZ(gait_file), 0, 0, "config/gait.ini",
+	 "the gaits and leg control (relative to the working directory)"},
 	D("telemetry", "heartbeat_hz", heartbeat_hz, 0.2, 10, "1", "Hz"),
 	D("telemetry", "attitude_hz", attitude_hz, 0.2, 100, "10", "Hz"),
 	D("telemetry", "depth_hz", depth_hz, 0.2, 100, "10", "Hz"),
+	D("telemetry", "display_hz", display_hz, 0.5, 30, "5", "Hz, OLED redraw at most"),
 };
 
 int control_config_load(const char *path, struct control_config *cfg, char *err)
@@ -99,6 +95,11 @@ int control_config_load(const char *path, struct control_config *cfg, char *err)
 				 "%s: [failsafe] battery_critical_v: %.2f V is above battery_low_v (%.2f V)", path,
 				 cfg->failsafe.battery_critical_v, cfg->failsafe.battery_low_v);
 			return -EINVAL;
+		}
+		char gerr[GAIT_CONFIG_ERR_LEN];
+		if ((rc = gait_config_load(cfg->gait_file, &cfg->gait, gerr))) {
+			snprintf(err, CONTROL_CONFIG_ERR_LEN, "%s: [gait] file: %.400s", path, gerr);
+			return rc;
 		}
 		if (cfg->drive_temp_warn_c > cfg->failsafe.temp_limit_c) {
 			snprintf(err, CONTROL_CONFIG_ERR_LEN, "%s: [failsafe] temp_warn_c: above temp_limit_c", path);

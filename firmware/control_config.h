@@ -6,8 +6,8 @@
 #include <stdbool.h>
 
 #include "failsafe.h"
+#include "gait_config.h"
 #include "pid.h"
-#include "swim.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -38,8 +38,10 @@ struct control_config {
 	double open_loop_heave;      /* up effort of open-loop surfacing, 0..1 */
 	double drive_temp_warn_c;
 	bool vision_required;        /* the vision-lost failsafe applies (off: a GCS flies it) */
-	struct swim_config swim;
+	char gait_file[256];         /* config/gait.ini: the gaits and leg control */
+	struct gait_settings gait;   /* loaded from gait_file */
 	double heartbeat_hz, attitude_hz, depth_hz;
+	double display_hz;           /* OLED redraws at most this often */
 };
 
 #define CONTROL_CONFIG_ERR_LEN 512

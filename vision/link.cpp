@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "link.h"
 
+#include <algorithm>
 #include <arpa/inet.h>
 #include <cerrno>
 #include <cmath>
@@ -11,6 +12,12 @@
 #include <unistd.h>
 
 namespace db::vision {
+
+static_assert((int)SayKind::Info == DIVEBUDDY_OPERATOR_INFO && (int)SayKind::Token == DIVEBUDDY_OPERATOR_TOKEN &&
+		      (int)SayKind::Program == DIVEBUDDY_OPERATOR_PROGRAM &&
+		      (int)SayKind::Prompt == DIVEBUDDY_OPERATOR_PROMPT && (int)SayKind::Clear == DIVEBUDDY_OPERATOR_CLEAR,
+	      "SayKind = DIVEBUDDY_OPERATOR_KIND");
+static_assert(kSayTextMax == MAVLINK_MSG_DIVEBUDDY_OPERATOR_TEXT_FIELD_TEXT_LEN, "say text = the field");
 
 Link::~Link()
 {
@@ -137,6 +144,17 @@ bool Link::send_surge(double surge)
 	mc.x = (int16_t)std::lround(surge * 1000);
 	mc.z = 500;
 	mavlink_msg_manual_control_encode_status(mav_.sysid, mav_.compid, db_mav_tx(&mav_), &msg, &mc);
+	return send(msg);
+}
+
+bool Link::send_operator_text(SayKind kind, const std::string &text)
+{
+	// The generated packer copies the whole field: give it all 50 bytes.
+	char t[MAVLINK_MSG_DIVEBUDDY_OPERATOR_TEXT_FIELD_TEXT_LEN] = {0};
+	std::memcpy(t, text.data(), std::min(text.size(), sizeof t));
+	mavlink_message_t msg;
+	mavlink_msg_divebuddy_operator_text_pack_status(mav_.sysid, mav_.compid, db_mav_tx(&mav_), &msg, DB_MAV_SYSID,
+							DB_MAV_COMPID_CONTROL, (uint8_t)kind, t);
 	return send(msg);
 }
 

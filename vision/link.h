@@ -35,6 +35,9 @@ public:
 	bool send_arm(bool arm);
 	bool send_depth_target(double depth_m, uint64_t now_us);
 	bool send_surge(double surge);
+	// DIVEBUDDY_OPERATOR_TEXT to the control stack (kind: DIVEBUDDY_OPERATOR_KIND); text is cut at
+	// 50 characters (the field is not NUL-terminated when full).
+	bool send_operator_text(SayKind kind, const std::string &text);
 
 	void tick(uint64_t now_us) { db_mav_tick(&mav_, now_us); }
 	RobotView &robot() { return robot_; }

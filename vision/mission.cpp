@@ -26,7 +26,58 @@ const Syntax kSyntax[] = {
 	{"wait", StepKind::Wait, 1, "wait SECONDS", {0}, {3600}},
 	{"surface", StepKind::Surface, 2, "surface MAX_DEPTH_M TIMEOUT_S", {0, 1}, {10, 3600}},
 	{"disarm", StepKind::Disarm, 0, "disarm", {}, {}},
+	{"say", StepKind::Say, 0, "say info|token|program|prompt|clear TEXT...", {}, {}},
 };
+
+struct SayWord {
+	const char *word;
+	SayKind kind;
+	bool needs_text;
+};
+const SayWord kSayWords[] = {
+	{"info", SayKind::Info, true},     {"token", SayKind::Token, true},
+	{"program", SayKind::Program, true}, {"prompt", SayKind::Prompt, false},
+	{"clear", SayKind::Clear, false},
+};
+
+// say KIND TEXT...: the rest of ss after the kind, runs of blanks folded to one space.
+bool parse_say(std::istringstream &ss, MissionStep &st, const std::string &where, std::string &err)
+{
+	const char *usage = " (expected: say info|token|program|prompt|clear TEXT...)";
+	std::string kind;
+	if (!(ss >> kind)) {
+		err = where + "missing kind" + usage;
+		return false;
+	}
+	const SayWord *w = nullptr;
+	for (const auto &k : kSayWords)
+		if (kind == k.word)
+			w = &k;
+	if (!w) {
+		err = where + "unknown say kind '" + kind + "'" + usage;
+		return false;
+	}
+	std::string text, tok;
+	while (ss >> tok)
+		text += (text.empty() ? "" : " ") + tok;
+	for (unsigned char ch : text)
+		if (ch < 0x20 || ch >= 0x7f) {
+			err = where + "say text must be printable ASCII (what the OLED font has)";
+			return false;
+		}
+	if (text.size() > kSayTextMax) {
+		err = where + "say text is " + std::to_string(text.size()) + " characters; at most " +
+		      std::to_string(kSayTextMax) + " fit a DIVEBUDDY_OPERATOR_TEXT";
+		return false;
+	}
+	if (text.empty() && w->needs_text) {
+		err = where + "say " + kind + " needs a text" + usage;
+		return false;
+	}
+	st.say_kind = w->kind;
+	st.say_text = text;
+	return true;
+}
 
 // tunable: how long arming may take, and how often the request is repeated.
 constexpr double kArmTimeoutS = 10, kArmRetryS = 1;
@@ -53,10 +104,16 @@ bool mission_load(const std::string &path, std::vector<MissionStep> &out, std::s
 				syn = &s;
 		auto where = path + ":" + std::to_string(n) + ": ";
 		if (!syn) {
-			err = where + "unknown step '" + word + "' (known: arm, depth, forward, wait, surface, disarm)";
+			err = where + "unknown step '" + word + "' (known: arm, depth, forward, wait, surface, disarm, say)";
 			return false;
 		}
-		MissionStep st{syn->kind, {0, 0, 0, 0}, n, body};
+		MissionStep st{syn->kind, {0, 0, 0, 0}, n, body, SayKind::Info, {}};
+		if (syn->kind == StepKind::Say) {
+			if (!parse_say(ss, st, where, err))
+				return false;
+			out.push_back(st);
+			continue;
+		}
 		std::string tok;
 		int i = 0;
 		while (ss >> tok) {
@@ -131,6 +188,7 @@ void MissionRunner::step(double t_s, RobotView &robot, MissionOutput &out)
 	}
 	out = hold_;
 	out.send_arm = false;
+	out.send_say = false;
 	if (finished_)
 		return;
 	const MissionStep &s = steps_[index_];
@@ -183,6 +241,12 @@ void MissionRunner::step(double t_s, RobotView &robot, MissionOutput &out)
 	case StepKind::Wait:
 		if (elapsed >= s.arg[0])
 			next(t_s);
+		break;
+	case StepKind::Say: // fire and forget: the control stack does not acknowledge operator text
+		out.send_say = true;
+		out.say_kind = s.say_kind;
+		out.say_text = s.say_text;
+		next(t_s);
 		break;
 	case StepKind::Surface:
 		hold_.depth_target_m = out.depth_target_m = 0;

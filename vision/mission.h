@@ -10,22 +10,39 @@
 //   wait SECONDS                          hold what was last commanded
 //   surface MAX_DEPTH_M TIMEOUT_S         depth target 0; done when shallower than MAX_DEPTH_M
 //   disarm                                disarm (legs off)
+//   say KIND TEXT...                      show TEXT to the operator (console, OLED, STATUSTEXT)
+//
+// say sends one DIVEBUDDY_OPERATOR_TEXT and goes on at once.  KIND is one of
+//   info     a plain event line
+//   token    a RoboChat token read and accepted (the OLED shows the stream of them)
+//   program  the program as parsed so far (replaces the last one)
+//   prompt   a question for the diver, shown until cleared; without TEXT it takes the prompt down
+//   clear    clear the OLED; TEXT, if any, is its first new line
+// TEXT is the rest of the line (single spaces kept, ends at '#'), printable ASCII, at most 50
+// characters; info, token and program need one.  E.g.  say prompt DIVE TO 3 M? YES/NO
 #ifndef DB_VISION_MISSION_H
 #define DB_VISION_MISSION_H
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 namespace db::vision {
 
-enum class StepKind { Arm, Depth, Forward, Wait, Surface, Disarm };
+enum class StepKind { Arm, Depth, Forward, Wait, Surface, Disarm, Say };
+
+// say: the kinds, with the values of DIVEBUDDY_OPERATOR_KIND.
+enum class SayKind : uint8_t { Info = 0, Token = 1, Program = 2, Prompt = 3, Clear = 4 };
+constexpr size_t kSayTextMax = 50; // DIVEBUDDY_OPERATOR_TEXT text[50]
 
 struct MissionStep {
 	StepKind kind;
 	double arg[4] = {0, 0, 0, 0};
 	int line = 0;
-	std::string text;
+	std::string text;     // the line, for messages
+	SayKind say_kind = SayKind::Info;
+	std::string say_text; // say: what to show
 };
 
 // Parse a mission file; on error false with err = "file:line: what (expected ...)".
@@ -46,6 +63,9 @@ struct MissionOutput {
 	bool arm_value = false;
 	double depth_target_m = 0;
 	double surge = 0;
+	bool send_say = false;   // a DIVEBUDDY_OPERATOR_TEXT this step (Link::send_operator_text)
+	SayKind say_kind = SayKind::Info;
+	std::string say_text;
 };
 
 class MissionRunner {

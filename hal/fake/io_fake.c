@@ -2,6 +2,8 @@
 #include <errno.h>
 #include <string.h>
 
+#include <cairo.h>
+
 #include "fake.h"
 
 static int fake_present(struct hal_display *d, const uint8_t *fb)
@@ -10,6 +12,37 @@ static int fake_present(struct hal_display *d, const uint8_t *fb)
 	memcpy(f->fb, fb, HAL_DISPLAY_FB_BYTES);
 	f->frames++;
 	return 0;
+}
+
+int hal_fake_fb_save_png(const uint8_t fb[HAL_DISPLAY_FB_BYTES], const char *path)
+{
+	const int k = HAL_FAKE_PNG_SCALE;
+	cairo_surface_t *s =
+		cairo_image_surface_create(CAIRO_FORMAT_RGB24, HAL_DISPLAY_WIDTH * k, HAL_DISPLAY_HEIGHT * k);
+	if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
+		cairo_surface_destroy(s);
+		return -ENOMEM;
+	}
+	/* Pixels written directly, not painted: exact squares, no antialiasing to read back around. */
+	cairo_surface_flush(s);
+	unsigned char *data = cairo_image_surface_get_data(s);
+	int stride = cairo_image_surface_get_stride(s);
+	for (int y = 0; y < HAL_DISPLAY_HEIGHT * k; y++) {
+		uint32_t *row = (uint32_t *)(void *)(data + (size_t)y * (size_t)stride);
+		for (int x = 0; x < HAL_DISPLAY_WIDTH * k; x++)
+			row[x] = hal_fb_get(fb, x / k, y / k) ? 0xffffffu : 0x000000u;
+	}
+	cairo_surface_mark_dirty(s);
+	cairo_status_t st = cairo_surface_write_to_png(s, path);
+	cairo_surface_destroy(s);
+	if (st == CAIRO_STATUS_NO_MEMORY)
+		return -ENOMEM;
+	return st == CAIRO_STATUS_SUCCESS ? 0 : -EIO;
+}
+
+int hal_fake_display_save_png(const struct hal_fake *f, const char *path)
+{
+	return hal_fake_fb_save_png(f->fb, path);
 }
 
 static int fake_write_line(struct hal_console *c, const char *line)

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <string>
 #include <vector>
+#include <unistd.h>
 
 #include "../../firmware/control.h"
 #include "../../firmware/control_config.h"
@@ -371,8 +372,11 @@ TEST_F(Control, ArmedLegsEnabledAndCommandedEveryTick)
 		for (unsigned l = 0; l < DB_LEGS; l++) {
 			ASSERT_EQ(fake_->motor_cmds[l], before[l] + k + 1) << db_leg_name(l) << " tick " << k;
 			const hal_motor_cmd &m = fake_->motor_cmd[l];
-			ASSERT_EQ(m.angle_rad, c_.legs[l].angle_rad) << db_leg_name(l) << " tick " << k;
-			ASSERT_EQ(m.torque_limit_n_m, robot_.motor_max_torque_n_m) << db_leg_name(l);
+			ASSERT_TRUE(std::isfinite(m.angle_rad)) << db_leg_name(l) << " tick " << k;
+			ASSERT_LE(std::fabs(m.angle_rad - c_.legs[l].angle_rad), cfg_.gait.leg.correction_max_rad + 1e-9)
+				<< db_leg_name(l) << " tick " << k << ": the setpoint follows the gait within the PD correction";
+			ASSERT_LE(m.torque_limit_n_m, robot_.motor_max_torque_n_m) << db_leg_name(l);
+			ASSERT_GT(m.torque_limit_n_m, 0) << db_leg_name(l);
 			ASSERT_LE(std::fabs(m.velocity_ff_rad_s), robot_.motor_max_speed_rad_s) << db_leg_name(l);
 		}
 	}
@@ -742,8 +746,11 @@ TEST_F(Control, ModeRequestsFollowTheTableAndRefusalsSayWhy)
 		EXPECT_EQ(console_lines_with(line), before + 1) << console();
 	}
 	const char *why = nullptr;
-	EXPECT_EQ(control_request_mode(&c_, CONTROL_MODE_WALK, &why), -EPERM);
-	EXPECT_NE(std::string(why).find("walk"), std::string::npos) << why;
+	ASSERT_EQ(control_request_mode(&c_, CONTROL_MODE_WALK, &why), 0) << (why ? why : "");
+	run(10);
+	EXPECT_EQ(gait_current(&c_.gait) == GAIT_WALK || c_.gait.pending == GAIT_WALK, true)
+		<< "WALK runs the walking gait (after zeroing)";
+	ASSERT_EQ(control_request_mode(&c_, CONTROL_MODE_IDLE, &why), 0);
 	EXPECT_EQ(control_request_mode(&c_, CONTROL_MODE_BOOT, &why), -EPERM);
 	EXPECT_EQ(control_request_mode(&c_, CONTROL_MODE_IDLE, &why), -EPERM) << "already there";
 	// SURFACE gives the depth target 0.
@@ -939,6 +946,59 @@ TEST_F(Control, GroundStationSilenceOnlyWarns)
 	EXPECT_TRUE(c_.fsr.raised & (1u << FS_GCS_LOST));
 	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "a silent ground station is only a warning";
 	EXPECT_EQ(console_lines_with("failsafe gcs_lost: warn"), 1) << console();
+}
+
+TEST_F(Control, OperatorTextFromVisionReachesConsoleOledAndStatustext)
+{
+	imu_ready();
+	depth_ready(0.5);
+	run(5);
+	out_.clear();
+	db_mav_tick(&vision_, t_);
+	mavlink_message_t msg;
+	char text[50] = "FORWARD 3";
+	mavlink_msg_divebuddy_operator_text_pack_status(vision_.sysid, vision_.compid, db_mav_tx(&vision_), &msg,
+						       DB_MAV_SYSID, DB_MAV_COMPID_CONTROL, DIVEBUDDY_OPERATOR_TOKEN, text);
+	push(vision_, msg);
+	std::memset(text, 0, sizeof text);
+	std::strcpy(text, "DIVE TO 3 M? YES/NO");
+	mavlink_msg_divebuddy_operator_text_pack_status(vision_.sysid, vision_.compid, db_mav_tx(&vision_), &msg,
+						       DB_MAV_SYSID, DB_MAV_COMPID_CONTROL, DIVEBUDDY_OPERATOR_PROMPT, text);
+	push(vision_, msg);
+	unsigned frames = fake_->frames;
+	run_s(0.5);
+	EXPECT_EQ(console_lines_with("TOKEN"), 1) << console();
+	EXPECT_EQ(console_lines_with("DIVE TO 3 M? YES/NO"), 1) << console();
+	bool mirrored = false;
+	for (const std::string &st : statustexts(MAV_SEVERITY_NOTICE))
+		mirrored |= st == "DIVE TO 3 M? YES/NO";
+	EXPECT_TRUE(mirrored) << "the prompt is mirrored as a NOTICE STATUSTEXT";
+	EXPECT_GT(fake_->frames, frames) << "the OLED was redrawn";
+	int lit = 0;
+	for (uint8_t b : fake_->fb)
+		lit += __builtin_popcount(b);
+	EXPECT_GT(lit, 200) << "header, token and prompt are drawn";
+	{
+		char path[] = "/tmp/divebuddy-oled-XXXXXX";
+		int fd = mkstemp(path);
+		ASSERT_GE(fd, 0);
+		close(fd);
+		EXPECT_EQ(hal_fake_display_save_png(fake_, path), 0);
+		FILE *f = std::fopen(path, "rb");
+		unsigned char sig[8] = {0};
+		ASSERT_NE(f, nullptr);
+		EXPECT_EQ(std::fread(sig, 1, 8, f), 8u);
+		std::fclose(f);
+		EXPECT_EQ(sig[1], 'P');
+		EXPECT_EQ(sig[2], 'N');
+		unlink(path);
+	}
+	// Addressed elsewhere: ignored.
+	mavlink_msg_divebuddy_operator_text_pack_status(vision_.sysid, vision_.compid, db_mav_tx(&vision_), &msg, 9,
+						       DB_MAV_COMPID_CONTROL, DIVEBUDDY_OPERATOR_INFO, text);
+	push(vision_, msg);
+	run(2);
+	EXPECT_EQ(console_lines_with("DIVE TO 3 M? YES/NO"), 1);
 }
 
 } // namespace
