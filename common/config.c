@@ -37,29 +37,46 @@ static void fail_text(struct loader *l, int line, const char *text)
 	snprintf(l->err, DB_CONFIG_ERR_LEN, "%s:%d: %s", l->path, line, text);
 }
 
-/* libinih as packaged by Debian passes no line number to the handler, so the reader counts them. */
+/*
+ * libinih as packaged by Debian passes no line number to the handler, so the reader counts them.
+ * It also catches what libinih would misread:
+ *  - a line longer than its buffer (num - 1 characters): the rest would be read as a line of
+ *    its own; a long comment is harmless, a long setting would be cut;
+ *  - a NUL byte: the line would end there, silently;
+ *  - an indented setting: libinih takes it as the continuation of the previous value.
+ * Such a line reaches libinih empty, after the error is recorded.
+ */
 static char *reader(char *str, int num, void *stream)
 {
 	struct loader *l = stream;
-	char *s = fgets(str, num, l->fp);
-	if (!s)
-		return NULL;
-	l->line++;
-	if (!strchr(s, '\n') && !feof(l->fp)) {
-		/* Longer than libinih's line buffer: drop the rest of the line, so it is not read as
-		 * a line of its own.  A long comment is harmless; a long setting would be cut. */
-		int c;
-		while ((c = fgetc(l->fp)) != EOF && c != '\n')
-			;
-		const char *p = s + strspn(s, " \t");
-		if (*p != ';' && *p != '#') {
-			char why[96];
-			snprintf(why, sizeof why, "line longer than %d characters", num - 1);
-			fail_text(l, l->line, why);
-			s[0] = '\0';
-		}
+	int c, n = 0;
+	bool nul = false, too_long = false;
+	while ((c = fgetc(l->fp)) != EOF && c != '\n') {
+		if (c == '\0')
+			nul = true;
+		if (n < num - 1)
+			str[n++] = (char)c;
+		else
+			too_long = true;
 	}
-	return s;
+	if (c == EOF && n == 0 && !too_long)
+		return NULL;
+	str[n] = '\0';
+	l->line++;
+	const char *p = str + strspn(str, " \t");
+	const bool comment = *p == ';' || *p == '#';
+	char why[96] = "";
+	if (nul)
+		snprintf(why, sizeof why, "NUL byte in the line (not a text file?)");
+	else if (too_long && !comment)
+		snprintf(why, sizeof why, "line longer than %d characters", num - 1);
+	else if (p != str && *p && *p != '\r' && !comment)
+		snprintf(why, sizeof why, "indented line: settings must start at the beginning of the line");
+	if (why[0]) {
+		fail_text(l, l->line, why);
+		str[0] = '\0';
+	}
+	return str;
 }
 
 static bool parse_double(const char *text, double *v)
@@ -181,10 +198,13 @@ int db_config_parse_value(const struct db_config_key *k, const char *text, void 
 static void fail(struct loader *l, int line, const char *section, const char *name, const char *why,
 		 const char *help)
 {
-	char text[DB_CONFIG_ERR_LEN - 112]; /* leaves room for "path:line: " */
-	snprintf(text, sizeof text, "[%s] %s: %s%s%s%s", section, name, why, help ? " (" : "",
-		 help ? help : "", help ? ")" : "");
-	fail_text(l, line, text);
+	if (l->failed)
+		return;
+	l->failed = true;
+	l->fail_line = line;
+	/* One snprintf into err: the message is cut only if the whole of it exceeds DB_CONFIG_ERR_LEN. */
+	snprintf(l->err, DB_CONFIG_ERR_LEN, "%s:%d: [%s] %s: %s%s%s%s", l->path, line, section, name, why,
+		 help ? " (" : "", help ? help : "", help ? ")" : "");
 }
 
 static int handler(void *user, const char *section, const char *name, const char *value)
@@ -209,7 +229,7 @@ static int handler(void *user, const char *section, const char *name, const char
 		return 1;
 	}
 	if (l->extra) {
-		char why[256] = "";
+		char why[DB_CONFIG_ERR_LEN] = "";
 		int rc = l->extra(l->extra_user, section, name, value, l->line, why, sizeof why);
 		if (rc > 0)
 			return 1;
@@ -230,6 +250,12 @@ int db_config_load(const char *path, const struct db_config_key *keys, size_t nk
 
 int db_config_load_ext(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
 		       db_config_extra_fn extra, void *user, char *err)
+{
+	return db_config_load_lines(path, keys, nkeys, out, extra, user, NULL, err);
+}
+
+int db_config_load_lines(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
+			 db_config_extra_fn extra, void *user, int *lines, char *err)
 {
 	struct loader l = {.path = path, .keys = keys, .nkeys = nkeys, .out = out, .extra = extra,
 			   .extra_user = user, .err = err};
@@ -252,6 +278,9 @@ int db_config_load_ext(const char *path, const struct db_config_key *keys, size_
 	}
 	if (l.failed)
 		return -EINVAL;
+	if (lines)
+		for (size_t i = 0; i < nkeys; i++)
+			lines[i] = l.seen_line[i];
 	for (size_t i = 0; i < nkeys; i++) {
 		if (l.seen_line[i])
 			continue;

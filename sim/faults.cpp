@@ -59,6 +59,22 @@ bool parse_number(const std::string &text, double &out)
 	return *end == '\0' && errno == 0 && std::isfinite(out);
 }
 
+// Bounds on what a line may say: the longest run a scenario allows ([scenario] max_time_s), and
+// for each value a range wide enough for any test and small enough that nothing downstream
+// (microsecond times, the drive and sensor models) overflows or goes non-finite.
+constexpr double kMaxTimeS = 86400;
+constexpr double kMaxHeatW = 10000;            // drive_overheat
+constexpr double kMaxSagOhm = 100;             // battery_sag
+constexpr double kMaxGlitchRad = 1000;         // encoder_glitch offset, either sign
+constexpr double kMaxPressurePa = 1e9;         // pressure_out_of_range, either sign
+
+std::string num(double v)
+{
+	char buf[32];
+	std::snprintf(buf, sizeof buf, "%g", v);
+	return buf;
+}
+
 uint64_t to_us(double t_s) { return static_cast<uint64_t>(std::llround(t_s * 1e6)); }
 
 bool is_drive(FaultKind k)
@@ -86,8 +102,9 @@ bool fault_parse(const std::string &text, Fault &out, std::string &why)
 		why = "empty fault line (expected '<t_s> <kind> [leg=FL|ML|HL|FR|MR|HR] [for=<s>] [value=<v>]')";
 		return false;
 	}
-	if (!parse_number(word, f.t_s) || f.t_s < 0) {
-		why = "time '" + word + "' is not a number of seconds >= 0 (a line is '<t_s> <kind> [options]')";
+	if (!parse_number(word, f.t_s) || f.t_s < 0 || f.t_s > kMaxTimeS) {
+		why = "time '" + word + "' is not a number of seconds in [0, " + num(kMaxTimeS) +
+		      "] (a line is '<t_s> <kind> [options]')";
 		return false;
 	}
 	if (!(in >> word)) {
@@ -139,8 +156,9 @@ bool fault_parse(const std::string &text, Fault &out, std::string &why)
 				why = "vision_kill is instantaneous and takes no for=";
 				return false;
 			}
-			if (!parse_number(val, f.duration_s) || !(f.duration_s > 0)) {
-				why = "for='" + val + "' is not a duration > 0 s (leave for= out for until the end)";
+			if (!parse_number(val, f.duration_s) || !(f.duration_s > 0) || f.duration_s > kMaxTimeS) {
+				why = "for='" + val + "' is not a duration > 0 s and <= " + num(kMaxTimeS) +
+				      " s (leave for= out for until the end)";
 				return false;
 			}
 			have_for = true;
@@ -158,12 +176,21 @@ bool fault_parse(const std::string &text, Fault &out, std::string &why)
 				return false;
 			}
 			const FaultKind k = ki->kind;
-			if (k == FaultKind::DriveOverheat && !(f.value > 0)) {
-				why = "drive_overheat value=" + val + ": expected extra heat in W, > 0";
+			if (k == FaultKind::DriveOverheat && !(f.value > 0 && f.value <= kMaxHeatW)) {
+				why = "drive_overheat value=" + val + ": expected extra heat in W, > 0 and <= " + num(kMaxHeatW);
 				return false;
 			}
-			if (k == FaultKind::BatterySag && !(f.value > 0)) {
-				why = "battery_sag value=" + val + ": expected extra internal resistance in ohm, > 0";
+			if (k == FaultKind::BatterySag && !(f.value > 0 && f.value <= kMaxSagOhm)) {
+				why = "battery_sag value=" + val + ": expected extra internal resistance in ohm, > 0 and <= " +
+				      num(kMaxSagOhm);
+				return false;
+			}
+			if (k == FaultKind::EncoderGlitch && std::fabs(f.value) > kMaxGlitchRad) {
+				why = "encoder_glitch value=" + val + ": expected an offset in rad within +/-" + num(kMaxGlitchRad);
+				return false;
+			}
+			if (k == FaultKind::PressureOutOfRange && std::fabs(f.value) > kMaxPressurePa) {
+				why = "pressure_out_of_range value=" + val + ": expected Pa within +/-" + num(kMaxPressurePa);
 				return false;
 			}
 			if ((k == FaultKind::ImuFrozen || k == FaultKind::PressureStuck) && f.value != 0 && f.value != 1) {

@@ -2,13 +2,16 @@
 #include "lockstep.h"
 
 #include <arpa/inet.h>
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 namespace db::sim {
@@ -19,9 +22,19 @@ constexpr double kStepTimeoutS = 10.0;
 // tunable: datagrams handed to the control stack per tick (the rest wait: a bounded link).
 constexpr size_t kMaxDatagramsPerStep = 16;
 
+// tunable: connections that have not said HELLO yet, waited on at once (the oldest goes first).
+constexpr size_t kMaxPendingHellos = 8;
+
 std::string sys_err(const char *what)
 {
 	return std::string(what) + ": " + std::strerror(errno);
+}
+
+double mono_s()
+{
+	timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 } // namespace
 
@@ -34,6 +47,8 @@ Lockstep::~Lockstep()
 		unlink(path_.c_str());
 }
 
+size_t Lockstep::max_socket_path() { return sizeof(sockaddr_un::sun_path) - 1; }
+
 bool Lockstep::open(const std::string &socket_path, uint64_t seed, uint32_t vision_period_us,
 		    std::string &err)
 {
@@ -42,7 +57,7 @@ bool Lockstep::open(const std::string &socket_path, uint64_t seed, uint32_t visi
 	sockaddr_un sa{};
 	sa.sun_family = AF_UNIX;
 	if (socket_path.size() >= sizeof sa.sun_path) {
-		err = "socket path too long: " + socket_path;
+		err = "socket path too long (at most " + std::to_string(max_socket_path()) + " characters): " + socket_path;
 		return false;
 	}
 	std::strcpy(sa.sun_path, socket_path.c_str());
@@ -96,55 +111,101 @@ bool Lockstep::send_msg(int fd, const void *buf, size_t len, std::string &err)
 	return true;
 }
 
-bool Lockstep::accept(bool control, bool vision, double timeout_s, std::string &err)
+// A connection said something: its HELLO, for a role asked for and free, gets a WELCOME and the
+// role; anything else is refused (closed).
+void Lockstep::take_hello(int fd, bool control, bool vision)
 {
-	while ((control && control_fd_ < 0) || (vision && vision_fd_ < 0)) {
-		pollfd p{listen_fd_, POLLIN, 0};
-		int r = poll(&p, 1, (int)(timeout_s * 1000));
-		if (r < 0 && errno == EINTR)
-			continue;
-		if (r <= 0) {
-			err = std::string("no ") + (control && control_fd_ < 0 ? "control stack" : "vision stack") +
-			      " connected within " + std::to_string((int)timeout_s) + " s";
-			return false;
-		}
-		int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
-		if (fd < 0)
-			continue;
-		if (!recv_msg(fd, kStepTimeoutS, err) ||
-		    sim_wire_check(buf_.data(), len_, SIM_WIRE_HELLO, sizeof(sim_wire_hello))) {
-			close(fd); // a stranger or a broken client: refuse it, keep waiting
-			continue;
-		}
-		sim_wire_hello hello;
-		std::memcpy(&hello, buf_.data(), sizeof hello);
-		int *slot = hello.role == SIM_WIRE_ROLE_CONTROL  ? &control_fd_
-			    : hello.role == SIM_WIRE_ROLE_VISION ? &vision_fd_
-								 : nullptr;
-		if (!slot || *slot >= 0) {
-			close(fd);
-			continue;
-		}
-		sim_wire_welcome w{};
-		sim_wire_init(&w.h, SIM_WIRE_WELCOME, sizeof w);
-		w.seed = seed_;
-		w.tick_us = SIM_WIRE_TICK_US;
-		w.vision_period_us = vision_period_us_;
-		w.relay_port = relay_port_;
-		std::snprintf(w.frame_ring, sizeof w.frame_ring, "%s", frame_ring_.c_str());
-		if (!send_msg(fd, &w, sizeof w, err)) {
-			close(fd);
-			continue;
-		}
-		*slot = fd;
-		if (hello.role == SIM_WIRE_ROLE_VISION)
-			vision_udp_port_ = hello.udp_port;
+	len_ = recv(fd, buf_.data(), buf_.size(), MSG_DONTWAIT);
+	if (len_ <= 0 || sim_wire_check(buf_.data(), len_, SIM_WIRE_HELLO, sizeof(sim_wire_hello))) {
+		close(fd); // a stranger or a broken client
+		return;
 	}
+	sim_wire_hello hello;
+	std::memcpy(&hello, buf_.data(), sizeof hello);
+	int *slot = hello.role == SIM_WIRE_ROLE_CONTROL && control  ? &control_fd_
+		    : hello.role == SIM_WIRE_ROLE_VISION && vision ? &vision_fd_
+								    : nullptr;
+	if (!slot || *slot >= 0) {
+		close(fd); // a role not asked for (--no-vision), or taken already
+		return;
+	}
+	sim_wire_welcome w{};
+	sim_wire_init(&w.h, SIM_WIRE_WELCOME, sizeof w);
+	w.seed = seed_;
+	w.tick_us = SIM_WIRE_TICK_US;
+	w.vision_period_us = vision_period_us_;
+	w.relay_port = relay_port_;
+	std::snprintf(w.frame_ring, sizeof w.frame_ring, "%s", frame_ring_.c_str());
+	std::string ignored;
+	if (!send_msg(fd, &w, sizeof w, ignored)) {
+		close(fd);
+		return;
+	}
+	*slot = fd;
+	if (hello.role == SIM_WIRE_ROLE_VISION)
+		vision_udp_port_ = hello.udp_port;
+}
+
+bool Lockstep::accept(bool control, bool vision, double timeout_s, const AcceptAbort &abort, std::string &err)
+{
+	const double deadline = mono_s() + timeout_s;
+	std::vector<int> pending; // connected, no HELLO yet
+	auto give_up = [&](const std::string &why) {
+		for (int fd : pending)
+			close(fd);
+		err = why;
+		return false;
+	};
+	while ((control && control_fd_ < 0) || (vision && vision_fd_ < 0)) {
+		std::string why;
+		if (abort && abort(why))
+			return give_up(why);
+		const double left_s = deadline - mono_s();
+		if (left_s <= 0)
+			return give_up(std::string("no ") + (control && control_fd_ < 0 ? "control stack" : "vision stack") +
+				       " connected within " + std::to_string((int)std::lround(timeout_s)) + " s");
+		std::vector<pollfd> p{{listen_fd_, POLLIN, 0}};
+		for (int fd : pending)
+			p.push_back({fd, POLLIN, 0});
+		const int r = poll(p.data(), p.size(), (int)std::ceil(std::min(left_s, kAcceptPollS) * 1000));
+		if (r < 0 && errno != EINTR)
+			return give_up(sys_err("poll"));
+		if (r <= 0)
+			continue; // a signal or a slice gone: look at abort and the deadline again
+		for (size_t i = p.size(); i-- > 1;)
+			if (p[i].revents) {
+				const int fd = pending[i - 1];
+				pending.erase(pending.begin() + (long)(i - 1));
+				take_hello(fd, control, vision);
+			}
+		if (p[0].revents & POLLIN) {
+			const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
+			if (fd >= 0) {
+				if (pending.size() == kMaxPendingHellos) {
+					close(pending.front());
+					pending.erase(pending.begin());
+				}
+				pending.push_back(fd);
+			}
+		}
+	}
+	for (int fd : pending)
+		close(fd);
 	return true;
+}
+
+void Lockstep::drop_queued_for_cut()
+{
+	dropped_by_cut_ += to_control_.size() + to_vision_.size();
+	to_control_.clear();
+	to_vision_.clear();
 }
 
 bool Lockstep::control_exchange(sim_wire_step &step, ActResult &out, std::string &err)
 {
+	// A cut passes nothing, also what was on its way when it came.
+	if (link_cut_)
+		drop_queued_for_cut();
 	// STEP: the fixed part, then the datagrams that reached the robot.
 	size_t off = sizeof step;
 	uint32_t records = 0;
@@ -171,10 +232,7 @@ bool Lockstep::control_exchange(sim_wire_step &step, ActResult &out, std::string
 	out.console.clear();
 	out.datagrams = 0;
 	off = sizeof out.act;
-	sockaddr_in to{};
-	to.sin_family = AF_INET;
-	to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-	to.sin_port = htons(vision_udp_port_);
+	const bool to_vision = vision_fd_ >= 0 && vision_relay_;
 	for (uint32_t i = 0; i < out.act.records; i++) {
 		sim_wire_record_header rh;
 		if (off + sizeof rh > (size_t)len_)
@@ -186,15 +244,17 @@ bool Lockstep::control_exchange(sim_wire_step &step, ActResult &out, std::string
 		const uint8_t *p = buf_.data() + off;
 		if (rh.kind == SIM_WIRE_REC_CONSOLE) {
 			out.console.emplace_back((const char *)p, rh.length);
-		} else if (rh.kind == SIM_WIRE_REC_DATAGRAM && vision_fd_ >= 0 && link_cut_) {
+		} else if (rh.kind == SIM_WIRE_REC_DATAGRAM && to_vision && link_cut_) {
 			dropped_by_cut_++;
-		} else if (rh.kind == SIM_WIRE_REC_DATAGRAM && vision_fd_ >= 0) {
-			// Loopback UDP to a bound socket: sendto queues it in the receiver or fails.
-			if (sendto(relay_fd_, p, rh.length, 0, (sockaddr *)&to, sizeof to) == rh.length) {
-				sent_to_vision_++;
-				relayed_to_vision_++;
-				out.datagrams++;
+		} else if (rh.kind == SIM_WIRE_REC_DATAGRAM && to_vision) {
+			// Held until the next VSTEP: sent then, the receiver's buffer is known to be empty
+			// (the vision stack read all the last one announced), so none is lost unseen.
+			if (to_vision_.size() == kMaxVisionDatagramsPerStep) {
+				to_vision_.pop_front();
+				dropped_to_vision_++;
 			}
+			to_vision_.emplace_back(p, p + rh.length);
+			out.datagrams++;
 		}
 		off += rh.length;
 	}
@@ -206,22 +266,44 @@ void Lockstep::drop_vision()
 	if (vision_fd_ >= 0)
 		close(vision_fd_);
 	vision_fd_ = -1;
-	sent_to_vision_ = 0;
+	to_vision_.clear();
 	// Datagrams it sent and the relay has not read yet would otherwise arrive out of the count.
 	uint8_t dg[HAL_LINK_MTU];
 	while (recv(relay_fd_, dg, sizeof dg, MSG_DONTWAIT) > 0)
 		;
 }
 
+void Lockstep::stop_vision_relay()
+{
+	vision_relay_ = false;
+	to_vision_.clear();
+}
+
 bool Lockstep::vision_exchange(uint64_t t_us, uint64_t frame, VisionResult &out, std::string &err)
 {
+	if (link_cut_)
+		drop_queued_for_cut();
+	sockaddr_in to{};
+	to.sin_family = AF_INET;
+	to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+	to.sin_port = htons(vision_udp_port_);
+	uint32_t sent = 0;
+	for (; !to_vision_.empty() && sent < kMaxVisionDatagramsPerStep; to_vision_.pop_front()) {
+		const auto &d = to_vision_.front();
+		// Loopback UDP to a bound socket with room: sendto queues it in the receiver or fails.
+		if (sendto(relay_fd_, d.data(), d.size(), 0, (sockaddr *)&to, sizeof to) == (ssize_t)d.size()) {
+			sent++;
+			relayed_to_vision_++;
+		} else {
+			dropped_to_vision_++;
+		}
+	}
 	sim_wire_vstep v{};
 	sim_wire_init(&v.h, SIM_WIRE_VSTEP, sizeof v);
 	v.time_us = t_us;
 	v.frame = frame;
 	v.frame_t_us = frame ? t_us : 0;
-	v.datagrams_sent = sent_to_vision_;
-	sent_to_vision_ = 0;
+	v.datagrams_sent = sent;
 	if (!send_msg(vision_fd_, &v, sizeof v, err) || !recv_msg(vision_fd_, kStepTimeoutS, err))
 		return err = "vision stack: " + err, false;
 	if (sim_wire_check(buf_.data(), len_, SIM_WIRE_VDONE, sizeof(sim_wire_vdone)))

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <ctime>
 #include <getopt.h>
+#include <memory>
 #include <sched.h>
 #include <spawn.h>
 #include <string>
@@ -192,11 +193,19 @@ int parse_args(int argc, char **argv, Options &o)
 		case 'q': o.quiet = true; break;
 		case 'h': usage(stdout); std::exit(0);
 		case ':':
-			std::fprintf(stderr, "divebuddy-sim: option '%s' needs a value\n", argv[optind - 1]);
+			// optopt: the letter for a short option (argv[optind - 1] may be a cluster like -qs);
+			// 0 for a long one, which argv[optind - 1] then names.
+			if (optopt > 0 && optopt < OPT_CONTROL_CONFIG)
+				std::fprintf(stderr, "divebuddy-sim: option '-%c' needs a value\n", optopt);
+			else
+				std::fprintf(stderr, "divebuddy-sim: option '%s' needs a value\n", argv[optind - 1]);
 			usage(stderr);
 			return 2;
 		default:
-			std::fprintf(stderr, "divebuddy-sim: unknown option '%s'\n", argv[optind - 1]);
+			if (optopt > 0 && optopt < OPT_CONTROL_CONFIG)
+				std::fprintf(stderr, "divebuddy-sim: unknown option '-%c'\n", optopt);
+			else
+				std::fprintf(stderr, "divebuddy-sim: unknown option '%s'\n", argv[optind - 1]);
 			usage(stderr);
 			return 2;
 		}
@@ -248,6 +257,13 @@ pid_t spawn(const std::vector<std::string> &args, std::string &err)
 		return -1;
 	}
 	return pid;
+}
+
+// "exited with status 3", "was killed by signal 9" (waitpid's st).
+std::string exit_text(int st)
+{
+	return WIFEXITED(st) ? "exited with status " + std::to_string(WEXITSTATUS(st))
+			     : "was killed by signal " + std::to_string(WTERMSIG(st));
 }
 
 // Wait for a child at most timeout_s, then kill it; returns its exit status (128+sig if killed).
@@ -341,7 +357,7 @@ uint64_t frame_time_us(uint64_t k, double fps)
 struct Camera {
 	CameraModel model;
 	std::unique_ptr<Renderer> renderer;
-	db_frame_ring ring{-1, nullptr, 0, nullptr, {0}, false};
+	db_frame_ring ring DB_FRAME_RING_CLOSED;
 	FrameRecorder recorder;
 	bool recording = false;
 	FrameTruth truth;
@@ -396,11 +412,22 @@ int main(int argc, char **argv)
 		return 2;
 	}
 	if (o.record && camera_file.empty()) {
-		std::fprintf(stderr, "divebuddy-sim: --record needs a camera (the scenario has none: give --camera FILE)\n");
+		std::fprintf(stderr, o.no_camera ? "divebuddy-sim: --record needs a camera, and --no-camera turns it off\n"
+						 : "divebuddy-sim: --record needs a camera (the scenario has none: give --camera FILE)\n");
 		return 2;
 	}
 	if (!mkdir_p(o.run_dir)) {
 		std::fprintf(stderr, "divebuddy-sim: --run-dir %s: %s\n", o.run_dir.c_str(), std::strerror(errno));
+		return 2;
+	}
+	if (o.socket.empty() && o.run_dir.size() + 9 > Lockstep::max_socket_path()) {
+		std::fprintf(stderr, "divebuddy-sim: --socket: the default %s/sim.sock is longer than %zu characters: "
+				     "give a shorter --socket PATH or --run-dir\n", o.run_dir.c_str(), Lockstep::max_socket_path());
+		return 2;
+	}
+	if (o.socket.size() > Lockstep::max_socket_path()) {
+		std::fprintf(stderr, "divebuddy-sim: --socket '%s': longer than %zu characters (a Unix socket path)\n",
+			     o.socket.c_str(), Lockstep::max_socket_path());
 		return 2;
 	}
 	if (o.socket.empty())
@@ -426,6 +453,24 @@ int main(int argc, char **argv)
 	std::signal(SIGINT, on_signal);
 	std::signal(SIGTERM, on_signal);
 	std::signal(SIGPIPE, SIG_IGN);
+
+	// The logs first: a run that cannot write its results should not start its clients.
+	struct FileCloser {
+		void operator()(FILE *f) const { std::fclose(f); }
+	};
+	using File = std::unique_ptr<FILE, FileCloser>;
+	const std::string events_path = o.run_dir + "/events.log";
+	File truth_file(std::fopen(o.truth.c_str(), "w"));
+	if (!truth_file) {
+		std::fprintf(stderr, "divebuddy-sim: --truth-log %s: %s\n", o.truth.c_str(), std::strerror(errno));
+		return 2;
+	}
+	File events_file(std::fopen(events_path.c_str(), "w"));
+	if (!events_file) {
+		std::fprintf(stderr, "divebuddy-sim: %s: %s\n", events_path.c_str(), std::strerror(errno));
+		return 2;
+	}
+	FILE *const truth = truth_file.get(), *const events = events_file.get();
 
 	const World &world = sc.world;
 	Physics phys(robot, world);
@@ -485,20 +530,32 @@ int main(int argc, char **argv)
 			return 1;
 		}
 	}
-	if (!ls.accept(true, want_vision, 20, err)) {
+	// Waiting for the clients ends at Ctrl-C / SIGTERM, and when a child we launched dies
+	// (a bad configuration, a missing library): its status is the news, not a timeout.
+	auto abort_wait = [&](std::string &why) {
+		if (g_stop) {
+			why = "interrupted while waiting for the control and vision stacks";
+			return true;
+		}
+		for (pid_t *pid : {&control_pid, &vision_pid}) {
+			int st;
+			if (*pid > 0 && waitpid(*pid, &st, WNOHANG) == *pid) {
+				why = std::string(pid == &control_pid ? "divebuddy-control" : "divebuddy-vision") + " " +
+				      exit_text(st) + " before it connected";
+				*pid = -1;
+				return true;
+			}
+		}
+		return false;
+	};
+	if (!ls.accept(true, want_vision, 20, abort_wait, err)) {
 		std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
-		ls.end(-ETIMEDOUT);
+		ls.end(g_stop ? -EINTR : -ETIMEDOUT);
+		for (pid_t pid : {control_pid, vision_pid})
+			if (pid > 0)
+				kill(pid, SIGTERM);
 		reap(control_pid, 2);
 		reap(vision_pid, 2);
-		return 1;
-	}
-
-	FILE *truth = std::fopen(o.truth.c_str(), "w");
-	std::string events_path = o.run_dir + "/events.log";
-	FILE *events = std::fopen(events_path.c_str(), "w");
-	if (!truth || !events) {
-		std::fprintf(stderr, "divebuddy-sim: %s: %s\n", (!truth ? o.truth : events_path).c_str(), std::strerror(errno));
-		ls.end(-EIO);
 		return 1;
 	}
 	std::fprintf(truth, "t_s,x_m,y_m,z_m,qw,qx,qy,qz,vx_m_s,vy_m_s,vz_m_s");
@@ -547,9 +604,10 @@ int main(int argc, char **argv)
 			cam.next_index++;
 			frame = ++cam.count;
 			uint8_t *px = db_frame_ring_begin(&cam.ring, frame);
-			cv::Mat slot(cam.model.height, cam.model.width, CV_8UC3, px, (size_t)cam.ring.h->stride);
+			cv::Mat slot(cam.model.height, cam.model.width, CV_8UC3, px, (size_t)cam.ring.stride);
 			cv::Mat out = slot; // rendered in place, straight into shared memory
 			cam.renderer->render(t_us * 1e-6, camera_pose(cam.model, phys.body()), out, cam.truth);
+			cam.truth.frame = frame; // the ring's number: the recording, VSTEP and framegrab agree
 			if (out.data != slot.data)
 				out.copyTo(slot);
 			db_frame_ring_commit(&cam.ring, frame, t_us);
@@ -576,6 +634,7 @@ int main(int argc, char **argv)
 			}
 			if (vr.finished) {
 				mission_finished = true;
+				ls.stop_vision_relay(); // it gets no more VSTEPs: nothing more to read its datagrams
 				mission_status = vr.exit_status;
 				uint64_t grace = t_us + (uint64_t)(sc.end_grace_s * 1e6);
 				if (grace < end_us)
@@ -654,7 +713,7 @@ int main(int argc, char **argv)
 			break;
 		}
 	}
-	std::fclose(truth);
+	truth_file.reset();
 	ls.end(g_stop ? -EINTR : 0);
 	int control_rc = reap(control_pid, 5);
 	int vision_rc = reap(vision_pid, 5);
@@ -671,13 +730,10 @@ int main(int argc, char **argv)
 			    cam.recording ? " and record" : "", cam.sent, cam.seen_ok, cam.seen_bad);
 	if (g_stop) {
 		std::printf("[sim] interrupted\n");
-		std::fclose(events);
 		return 1;
 	}
-	if (!o.launch) {
-		std::fclose(events);
+	if (!o.launch)
 		return exit_code;
-	}
 
 	bool ok = exit_code == 0;
 	const Expect &x = sc.expect;
@@ -725,9 +781,8 @@ int main(int argc, char **argv)
 	std::snprintf(buf, sizeof buf, "control stack exited cleanly (status %d)", control_rc);
 	check(control_rc == 0, buf);
 	std::printf("[sim] %s (relayed %" PRIu64 " datagrams to control, %" PRIu64 " to vision, %" PRIu64
-		    " dropped by link cuts; truth log %s)\n",
+		    " dropped by link cuts, %" PRIu64 " dropped between vision steps; truth log %s)\n",
 		    ok ? "PASS" : "FAIL", ls.relayed_to_control(), ls.relayed_to_vision(), ls.dropped_by_cut(),
-		    o.truth.c_str());
-	std::fclose(events);
+		    ls.dropped_to_vision(), o.truth.c_str());
 	return ok ? 0 : 1;
 }

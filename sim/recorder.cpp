@@ -14,7 +14,8 @@ namespace {
 const char kHeader[] =
 	"# divebuddy camera ground truth, format 1 (sim/recorder.h)\n"
 	"# One line per video frame, in the video's order; fields are separated by one space:\n"
-	"#   frame=N t_us=T  frame number (round(t * fps)); time of the middle of the exposure, us\n"
+	"#   frame=N t_us=T  frame number, counting from 1 (the number in the frame ring, the vision\n"
+	"#       stack's VSTEP and divebuddy-framegrab's file names); time of the middle of the exposure, us\n"
 	"#   diver=V,X,Y,W,H,XW,YW,ZW,XC,YC,ZC,D,KICK\n"
 	"#       V: 1 if the diver is in view; X,Y,W,H: tight box of the drawn diver (body,\n"
 	"#       head, tank, arms, legs, fins, the card in hand) inside the image, px;\n"

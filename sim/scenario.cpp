@@ -147,8 +147,32 @@ std::vector<std::string> split(const char *value)
 }
 
 struct ListCtx {
-	Scenario *sc;
+	Scenario *sc = nullptr;
+	int first_show_line = 0;          // [cards] show
+	std::vector<int> fault_lines;     // [faults] fault, one per sc->faults entry
 };
+
+// Every dictionary, compactly: "DICT_{4X4,5X5,6X6,7X7}_{50,100,250,1000}, ...".  Built from
+// kDictionaries, so it cannot drift from what is accepted.
+std::string dictionary_list()
+{
+	std::string grids, sizes, april, other;
+	for (const char *d : kDictionaries) {
+		std::string n = d;
+		if (n.rfind("DICT_APRILTAG_", 0) == 0) {
+			april += (april.empty() ? "" : ",") + n.substr(14);
+		} else if (n.size() > 8 && n[6] == 'X' && n[8] == '_') {
+			const std::string g = n.substr(5, 3), z = n.substr(9);
+			if (grids.find(g) == std::string::npos)
+				grids += (grids.empty() ? "" : ",") + g;
+			if (("," + sizes + ",").find("," + z + ",") == std::string::npos)
+				sizes += (sizes.empty() ? "" : ",") + z;
+		} else {
+			other += ", " + n;
+		}
+	}
+	return "DICT_{" + grids + "}_{" + sizes + "}" + other + ", DICT_APRILTAG_{" + april + "}";
+}
 
 int set_why(char *why, size_t n, const std::string &s)
 {
@@ -159,8 +183,8 @@ int set_why(char *why, size_t n, const std::string &s)
 int list_key(void *user, const char *section, const char *name, const char *value, int line, char *why,
 	     size_t whylen)
 {
-	(void)line;
-	Scenario &sc = *static_cast<ListCtx *>(user)->sc;
+	ListCtx &ctx = *static_cast<ListCtx *>(user);
+	Scenario &sc = *ctx.sc;
 	const std::string sec = section, key = name;
 	const std::vector<std::string> t = split(value);
 	if (sec == "diver" && key == "waypoint") {
@@ -192,12 +216,8 @@ int list_key(void *user, const char *section, const char *name, const char *valu
 		bool known = false;
 		for (const char *d : kDictionaries)
 			known = known || t[2] == d;
-		if (!known) {
-			std::string all;
-			for (const char *d : kDictionaries)
-				all += std::string(all.empty() ? "" : ", ") + d;
-			return set_why(why, whylen, "unknown dictionary '" + t[2] + "' (one of " + all + ")");
-		}
+		if (!known)
+			return set_why(why, whylen, "unknown dictionary '" + t[2] + "' (one of " + dictionary_list() + ")");
 		if (!number(t[3], v[2]) || v[2] != std::floor(v[2]) || v[2] < 0 || v[2] >= dictionary_size(t[2]))
 			return set_why(why, whylen, "id '" + t[3] + "' is not in " + t[2] + " (0.." +
 							    std::to_string(dictionary_size(t[2]) - 1) + ")");
@@ -210,6 +230,8 @@ int list_key(void *user, const char *section, const char *name, const char *valu
 		if (t.size() == 5 && (!number(t[4], c.size_m) || c.size_m < 0.02 || c.size_m > 1))
 			return set_why(why, whylen, "size_m '" + t[4] + "' must be a number in [0.02, 1]");
 		sc.scene.cards.push_back(c);
+		if (!ctx.first_show_line)
+			ctx.first_show_line = line;
 		return 1;
 	}
 	if (sec == "targets" && key == "target") {
@@ -256,6 +278,7 @@ int list_key(void *user, const char *section, const char *name, const char *valu
 		if (!fault_parse(value, f, w))
 			return set_why(why, whylen, w);
 		sc.faults.push_back(f);
+		ctx.fault_lines.push_back(line);
 		return 1;
 	}
 	return 0;
@@ -293,9 +316,21 @@ void world_preset(World &w)
 	}
 }
 
-std::string at(const std::string &path, const char *sec, const char *key, const std::string &why)
+// "path:line: [sec] key: why"; without the line when the key took its default (line 0).
+std::string at_line(const std::string &path, int line, const char *sec, const char *key, const std::string &why)
 {
-	return path + ": [" + sec + "] " + key + ": " + why;
+	return path + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": [" + sec + "] " + key + ": " + why;
+}
+
+constexpr size_t kKeys = sizeof keys / sizeof keys[0];
+
+// The line keys[] entry sec/name was set on (0: its default).
+int line_of(const int (&lines)[kKeys], const char *sec, const char *name)
+{
+	for (size_t i = 0; i < kKeys; i++)
+		if (!std::strcmp(keys[i].section, sec) && !std::strcmp(keys[i].name, name))
+			return lines[i];
+	return 0;
 }
 
 } // namespace
@@ -304,23 +339,36 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 {
 	Raw r{};
 	Scenario sc;
-	ListCtx ctx{&sc};
+	ListCtx ctx;
+	ctx.sc = &sc;
 	char e[DB_CONFIG_ERR_LEN];
-	if (db_config_load_ext(path.c_str(), keys, sizeof keys / sizeof keys[0], &r, list_key, &ctx, e)) {
+	int lines[kKeys];
+	if (db_config_load_lines(path.c_str(), keys, kKeys, &r, list_key, &ctx, lines, e)) {
 		err = e;
 		return false;
 	}
+	// A check made after loading, reported at the line of the key it is about.
+	auto at = [&](const char *sec, const char *key, const std::string &why) {
+		return at_line(path, line_of(lines, sec, key), sec, key, why);
+	};
 	sc.path = path;
 	sc.name = r.name;
 	sc.seed = r.seed;
 	sc.max_time_s = r.max_time_s;
+	for (size_t i = 0; i < sc.faults.size(); i++)
+		if (sc.faults[i].t_s >= sc.max_time_s) {
+			char buf[160];
+			std::snprintf(buf, sizeof buf, "time %.10g s is not before [scenario] max_time_s (%.10g s): it would never happen",
+				      sc.faults[i].t_s, sc.max_time_s);
+			return err = at_line(path, ctx.fault_lines[i], "faults", "fault", buf), false;
+		}
 	World &w = sc.world;
 	if (!world_kind_parse(r.world, w.kind))
-		return err = at(path, "world", "type", std::string("'") + r.world + "' is not a world (pool, open_water, beach)"), false;
+		return err = at("world", "type", std::string("'") + r.world + "' is not a world (pool, open_water, beach)"), false;
 	world_preset(w);
 	if (r.density >= 0) {
 		if (r.density < 900)
-			return err = at(path, "world", "water_density_kg_m3", "must be in [900, 1100] or -1"), false;
+			return err = at("world", "water_density_kg_m3", "must be in [900, 1100] or -1"), false;
 		w.water.density_kg_m3 = r.density;
 	}
 	w.pool_length_m = r.pool_length;
@@ -341,7 +389,7 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 	w.water.surge_wavelength_m = r.surge_wavelength;
 	double n = std::sqrt(r.surge_dir[0] * r.surge_dir[0] + r.surge_dir[1] * r.surge_dir[1] + r.surge_dir[2] * r.surge_dir[2]);
 	if (n < 1e-6)
-		return err = at(path, "world", "surge_dir", "must not be zero"), false;
+		return err = at("world", "surge_dir", "must not be zero"), false;
 	for (int i = 0; i < 3; i++)
 		w.water.surge_dir[i] = r.surge_dir[i] / n;
 	for (int i = 0; i < 3; i++) {
@@ -359,18 +407,18 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 	std::memcpy(sc.start_pos_m, r.start_pos, sizeof r.start_pos);
 	std::memcpy(sc.start_rpy_deg, r.start_rpy, sizeof r.start_rpy);
 	if (sc.start_pos_m[2] < w.ground_z(sc.start_pos_m[0], sc.start_pos_m[1]))
-		return err = at(path, "start", "position_m", "the start is below the ground of this world"), false;
+		return err = at("start", "position_m", "the start is below the ground of this world"), false;
 	if (!w.inside(sc.start_pos_m[0], sc.start_pos_m[1]))
-		return err = at(path, "start", "position_m", "the start is outside the pool"), false;
+		return err = at("start", "position_m", "the start is outside the pool"), false;
 	sc.mission = r.mission;
 	sc.vision_period_s = r.vision_period_s;
 	double steps_ms = sc.vision_period_s * 1000.0;
 	if (std::fabs(steps_ms - std::round(steps_ms)) > 1e-6)
-		return err = at(path, "vision", "period_s", "must be a whole number of milliseconds"), false;
+		return err = at("vision", "period_s", "must be a whole number of milliseconds"), false;
 	sc.camera = r.camera;
 	sc.record = r.record;
 	if (sc.record && sc.camera.empty())
-		return err = at(path, "camera", "record", "needs a camera: set [camera] model"), false;
+		return err = at("camera", "record", "needs a camera: set [camera] model"), false;
 	sc.sensors = r.sensors;
 
 	DiverSpec &d = sc.scene.diver;
@@ -379,14 +427,15 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 	d.gait = r.gait;
 	d.height_m = r.diver_height_m;
 	if (d.gait != "flutter" && d.gait != "frog")
-		return err = at(path, "diver", "gait", "'" + d.gait + "' is not a gait (flutter or frog)"), false;
+		return err = at("diver", "gait", "'" + d.gait + "' is not a gait (flutter or frog)"), false;
 	if (!sc.scene.cards.empty() && !d.present)
-		return err = at(path, "cards", "show", "cards need a diver to hold them: add [diver] waypoint lines"), false;
+		return err = at_line(path, ctx.first_show_line, "cards", "show",
+				     "cards need a diver to hold them: add [diver] waypoint lines"), false;
 
 	sc.truth_rate_hz = r.truth_rate_hz;
 	double per_us = 1e6 / sc.truth_rate_hz;
 	if (std::fabs(per_us / 1000 - std::round(per_us / 1000)) > 1e-6)
-		return err = at(path, "log", "truth_rate_hz", "must divide 1000 (a whole number of 1 ms ticks)"), false;
+		return err = at("log", "truth_rate_hz", "must divide 1000 (a whole number of 1 ms ticks)"), false;
 	sc.end_grace_s = r.end_grace_s;
 
 	Expect &x = sc.expect;
@@ -413,11 +462,11 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 	else if (m == "any")
 		x.mission = Expect::Mission::Any;
 	else
-		return err = at(path, "expect", "mission", "'" + m + "' must be completes, fails or any"), false;
+		return err = at("expect", "mission", "'" + m + "' must be completes, fails or any"), false;
 	if (x.mission != Expect::Mission::Any && sc.mission.empty())
-		return err = at(path, "expect", "mission", "there is no [vision] mission to complete"), false;
+		return err = at("expect", "mission", "there is no [vision] mission to complete"), false;
 	if (x.min_frames > 0 && (sc.camera.empty() || sc.mission.empty()))
-		return err = at(path, "expect", "min_frames", "needs a camera and a vision stack"), false;
+		return err = at("expect", "min_frames", "needs a camera and a vision stack"), false;
 	out = std::move(sc);
 	return true;
 }

@@ -44,8 +44,12 @@ static int save_ppm(const char *path, const uint8_t *bgr, const struct db_frame_
 	FILE *f = fopen(path, "wb");
 	if (!f)
 		return -errno;
+	uint8_t *row = malloc((size_t)in->width * 3); /* the ring's width, checked at open */
+	if (!row) {
+		fclose(f);
+		return -ENOMEM;
+	}
 	fprintf(f, "P6\n%u %u\n255\n", in->width, in->height);
-	uint8_t row[3 * 8192];
 	for (uint32_t y = 0; y < in->height; y++) {
 		const uint8_t *p = bgr + (size_t)y * in->stride;
 		for (uint32_t x = 0; x < in->width; x++) {
@@ -55,7 +59,11 @@ static int save_ppm(const char *path, const uint8_t *bgr, const struct db_frame_
 		}
 		fwrite(row, 3, in->width, f);
 	}
-	return fclose(f) ? -errno : 0;
+	free(row);
+	int e = ferror(f) ? EIO : 0;
+	if (fclose(f) && !e)
+		e = errno;
+	return -e;
 }
 
 int main(int argc, char **argv)
@@ -91,10 +99,16 @@ int main(int argc, char **argv)
 			break;
 		case 'h': return usage(stdout, 0);
 		case ':':
-			fprintf(stderr, "divebuddy-framegrab: option '%s' needs a value\n", argv[optind - 1]);
+			if (optopt)
+				fprintf(stderr, "divebuddy-framegrab: option '-%c' needs a value\n", optopt);
+			else
+				fprintf(stderr, "divebuddy-framegrab: option '%s' needs a value\n", argv[optind - 1]);
 			return usage(stderr, 2);
 		default:
-			fprintf(stderr, "divebuddy-framegrab: unknown option '%s'\n", argv[optind - 1]);
+			if (optopt)
+				fprintf(stderr, "divebuddy-framegrab: unknown option '-%c'\n", optopt);
+			else
+				fprintf(stderr, "divebuddy-framegrab: unknown option '%s'\n", argv[optind - 1]);
 			return usage(stderr, 2);
 		}
 	}
@@ -106,17 +120,20 @@ int main(int argc, char **argv)
 	char err[DB_FRAME_RING_ERR_LEN];
 	double t0 = mono_s();
 	int rc;
-	/* The simulator may still be starting: wait for the ring to appear. */
-	while ((rc = db_frame_ring_open(&ring, ring_name, err)) == -ENOENT && mono_s() - t0 < wait_s)
+	/* The simulator may still be starting: wait for the ring to appear (-ENOENT) and to be
+	 * finished (-EPROTO: a header not yet written looks invalid), until --wait runs out. */
+	while (((rc = db_frame_ring_open(&ring, ring_name, err)) == -ENOENT || rc == -EPROTO) &&
+	       mono_s() - t0 < wait_s)
 		usleep(20000);
 	if (rc) {
 		fprintf(stderr, "divebuddy-framegrab: %s\n", err);
 		return 1;
 	}
-	size_t bytes = (size_t)ring.h->stride * ring.h->height;
+	size_t bytes = (size_t)ring.stride * ring.height;
 	uint8_t *buf = malloc(bytes);
 	if (!buf) {
 		fprintf(stderr, "divebuddy-framegrab: out of memory for a %zu-byte frame\n", bytes);
+		db_frame_ring_close(&ring);
 		return 1;
 	}
 	uint64_t last = 0;

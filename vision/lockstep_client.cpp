@@ -41,7 +41,19 @@ bool LockstepClient::connect(const std::string &path, uint16_t udp_port, std::st
 		err = std::string("simulator handshake: ") + std::strerror(errno);
 		return false;
 	}
-	long n = recv(fd_, &w, sizeof w, 0);
+	long n;
+	do
+		n = recv(fd_, &w, sizeof w, 0);
+	while (n < 0 && errno == EINTR);
+	if (n < 0) {
+		err = std::string("simulator handshake: recv: ") + std::strerror(errno);
+		return false;
+	}
+	if (n == 0) {
+		err = "simulator handshake: the simulator closed the connection (is this role expected? "
+		      "divebuddy-sim --no-vision refuses a vision stack)";
+		return false;
+	}
 	if (sim_wire_check(&w, n, SIM_WIRE_WELCOME, sizeof w)) {
 		err = "simulator handshake: no valid WELCOME";
 		return false;
@@ -66,6 +78,10 @@ bool LockstepClient::next(uint64_t &time_us, uint32_t &datagrams, uint64_t &fram
 	do
 		n = recv(fd_, buf, sizeof buf, 0);
 	while (n < 0 && errno == EINTR);
+	if (n < 0) {
+		err = std::string("simulator connection: recv: ") + std::strerror(errno);
+		return false;
+	}
 	if (n == 0 || (n >= (long)sizeof(sim_wire_header) &&
 		       reinterpret_cast<sim_wire_header *>(buf)->type == SIM_WIRE_END)) {
 		ended_ = true;

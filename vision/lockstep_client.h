@@ -37,7 +37,7 @@ private:
 	bool ended_ = false;
 	uint16_t relay_port_ = 0;
 	uint32_t period_us_ = 0;
-	db_frame_ring ring_{-1, nullptr, 0, nullptr, {0}, false};
+	db_frame_ring ring_ DB_FRAME_RING_CLOSED;
 };
 
 } // namespace db::vision

@@ -5,7 +5,9 @@
  * A program describes every key it accepts in a const table (section, name, type, where it goes
  * in the output struct, valid range, default).  db_config_load() parses the file with libinih and
  * rejects, with file, line and key in the message, anything the table does not allow: an unknown
- * key, a duplicate, a value that is not a number or out of range, a missing required key.  On
+ * key, a duplicate, a value that is not a number or out of range, a missing required key, and
+ * lines libinih would misread (longer than 199 characters, a NUL byte, an indented setting,
+ * which libinih would take as a continuation of the previous value).  On
  * error the output struct may be partly written; the caller must not use it.
  */
 #ifndef DB_CONFIG_H
@@ -60,6 +62,12 @@ typedef int (*db_config_extra_fn)(void *user, const char *section, const char *n
 /* As db_config_load, offering keys the table does not hold to extra(user, ...) first. */
 int db_config_load_ext(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
 		       db_config_extra_fn extra, void *user, char *err);
+/*
+ * As db_config_load_ext, and when lines is not NULL (nkeys ints) lines[i] is the line keys[i] was
+ * set on, 0 when it took its default: for messages about values found wrong after loading.
+ */
+int db_config_load_lines(const char *path, const struct db_config_key *keys, size_t nkeys, void *out,
+			 db_config_extra_fn extra, void *user, int *lines, char *err);
 /* Parse one value as the loader would (used for defaults and by command-line overrides). */
 int db_config_parse_value(const struct db_config_key *key, const char *text, void *out, char *why,
 			  size_t whylen);

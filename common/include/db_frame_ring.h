@@ -13,7 +13,12 @@
  *    already overwritten.
  *
  * The shared memory is outside input for a reader: every size in its header is checked against
- * the mapping before use, so a corrupt or hostile segment gives -EPROTO, never a crash.
+ * the mapping once, at open, and copied into struct db_frame_ring; the reader uses only that
+ * copy, so a corrupt or hostile segment gives -EPROTO, and a header changed after open cannot
+ * make a reader index outside its mapping.
+ *
+ * Frames count from 1: the ring, the VSTEP message, divebuddy-framegrab and the recorded
+ * camera_truth.txt use the same number for the same frame.
  */
 #ifndef DB_FRAME_RING_H
 #define DB_FRAME_RING_H
@@ -49,21 +54,31 @@ struct db_frame_slot {
 struct db_frame_ring_header {
 	uint32_t magic, version;
 	uint32_t width, height, stride, format;
-	uint32_t slots, reserved;
+	uint32_t slots;
+	uint32_t owner_pid;   /* the writer's pid: a ring whose writer is gone is stale */
 	uint64_t slot_bytes;  /* >= stride * height */
 	uint64_t data_offset; /* from the start of the mapping to slot 0's pixels */
 	DB_ATOMIC_U64 latest; /* newest complete frame number, 0 = none yet */
 	struct db_frame_slot slot[DB_FRAME_RING_SLOTS];
 };
 
+/*
+ * One open ring.  The geometry fields are the writer's values, or for a reader the header's as
+ * checked at open: every access goes through them, never through the header again.
+ */
 struct db_frame_ring {
 	int fd;
 	uint8_t *base;
-	size_t size;
+	size_t size; /* bytes mapped */
 	struct db_frame_ring_header *h;
 	char name[DB_FRAME_RING_NAME_MAX];
-	bool owner; /* the writer: unlinks the name on close */
+	bool owner; /* the writer: unlinks the name on close (if it still names this ring) */
+	uint32_t width, height, stride; /* pixels, pixels, bytes per row */
+	uint64_t slot_bytes, data_offset;
+	uint64_t dev, ino; /* the writer's segment, to tell it from a newer one of the same name */
 };
+/* An initialiser for a ring not open (fd -1), for C++ members. */
+#define DB_FRAME_RING_CLOSED {-1, NULL, 0, NULL, {0}, false, 0, 0, 0, 0, 0, 0, 0}
 
 struct db_frame_info {
 	uint64_t frame, t_us, checksum;
@@ -71,13 +86,22 @@ struct db_frame_info {
 };
 
 /*
- * Writer: create the ring under name ("/divebuddy-frames-1234"; an existing segment of that name
- * is replaced).  0, or a negative errno with err (DB_FRAME_RING_ERR_LEN bytes) saying why.
+ * Writer: create the ring under name ("/divebuddy-frames-1234"), width and height in 16..8192,
+ * with its tmpfs space reserved.  0, or a negative errno with err (DB_FRAME_RING_ERR_LEN bytes)
+ * saying why:
+ * @retval -EINVAL bad name or size
+ * @retval -EBUSY  a ring of that name belongs to a running process (err names /dev/shm/NAME);
+ *                 one whose writer is gone is replaced
+ * @retval -ENOSPC not enough room in /dev/shm (err says how many MB it needs)
  */
 int db_frame_ring_create(struct db_frame_ring *r, const char *name, uint32_t width, uint32_t height,
 			 char *err);
-/* Reader: map an existing ring read-only.  -ENOENT no such ring, -EPROTO not a valid ring. */
+/*
+ * Reader: map an existing ring read-only.  -ENOENT no such ring, -EPROTO not a valid ring (or
+ * one still being built: retry), err naming the header field that failed and its value.
+ */
 int db_frame_ring_open(struct db_frame_ring *r, const char *name, char *err);
+/* Unmap; the writer also unlinks the name, unless it now names another process's ring. */
 void db_frame_ring_close(struct db_frame_ring *r);
 
 /* Writer: the pixels of the slot that will hold frame (>= 1); write them, then commit. */
@@ -86,7 +110,8 @@ void db_frame_ring_commit(struct db_frame_ring *r, uint64_t frame, uint64_t t_us
 
 /*
  * Reader, frame-lockstep: the pixels of frame in place, or NULL if the ring does not hold it
- * (overwritten, never written).  Stable only while the writer waits for this reader.
+ * (overwritten, never written, or the segment shrank under the mapping).  Stable only while the
+ * writer waits for this reader.
  */
 const uint8_t *db_frame_ring_peek(const struct db_frame_ring *r, uint64_t frame,
 				  struct db_frame_info *info);
@@ -96,6 +121,7 @@ const uint8_t *db_frame_ring_peek(const struct db_frame_ring *r, uint64_t frame,
  * @retval -EAGAIN no frame yet
  * @retval -ESTALE the frame was overwritten before or while it was copied (try again: newest)
  * @retval -EINVAL dst too small
+ * @retval -EPROTO the segment shrank under the mapping (a broken writer)
  */
 int db_frame_ring_read(const struct db_frame_ring *r, uint64_t frame, void *dst, size_t len,
 		       struct db_frame_info *info);

@@ -2,10 +2,13 @@
 //
 // Every program rejects unknown flags and bad values with a usage line and exit code 2, and
 // explains a bad configuration with file, line and key.
+#include <cstring>
 #include <fstream>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <thread>
 
+#include "db_frame_ring.h"
 #include "test_proc.h"
 
 namespace {
@@ -56,6 +59,13 @@ TEST(Cli, UnknownFlagsAndBadValuesExitTwoWithUsage)
 		{{bin("divebuddy-vision"), "--mission", "x", "--target", "nohost", "--allow-unsigned"}, "--target"},
 		{{bin("divebuddy-vision"), "--port", "99999"}, "--port"},
 		{{bin("divebuddy-vision"), "--period", "5"}, "--period"},
+		{{bin("divebuddy-sim"), "--scenario", sc, "-qZ"}, "unknown option '-Z'"},
+		{{bin("divebuddy-sim"), "--scenario", sc, "-qs"}, "option '-s' needs a value"},
+		{{bin("divebuddy-sim"), "--scenario", sc, "-s", "/tmp/" + std::string(200, 's')}, "--socket"},
+		{{bin("divebuddy-sim"), "--scenario", sc, "--run-dir", "/tmp/" + std::string(120, 'r')}, "--socket"},
+		{{bin("divebuddy-sim"), "--scenario", "config/scenarios/pool-diver.ini", "--record", "--no-camera"},
+		 "--no-camera turns it off"},
+		{{bin("divebuddy-framegrab"), "--ring", "/x", "-Q"}, "unknown option '-Q'"},
 		{{bin("divebuddy-keygen")}, "usage:"},
 		{{bin("divebuddy-keygen"), "--bogus"}, "usage:"},
 	};
@@ -137,6 +147,39 @@ TEST(Cli, BadMissionFileNamesLine)
 	auto r = run({bin("divebuddy-vision"), "--mission", m, "--target", "127.0.0.1:14550", "--allow-unsigned"});
 	EXPECT_EQ(r.status, 2);
 	EXPECT_NE(r.err.find(m + ":2: missing values"), std::string::npos) << r.err;
+}
+
+// divebuddy-framegrab against a ring it must not trust (a width its row buffer once could not
+// hold), and one still being built (it waits for it, as for a ring not there yet).
+TEST(Cli, FramegrabRefusesABadRingAndWaitsForAHalfBuiltOne)
+{
+	const std::string name = "/divebuddy-test-fg-" + std::to_string(getpid());
+	db_frame_ring w;
+	char err[DB_FRAME_RING_ERR_LEN];
+	ASSERT_EQ(db_frame_ring_create(&w, name.c_str(), 64, 32, err), 0) << err;
+	w.h->width = 100000;
+	w.h->stride = 300000;
+	auto r = run({bin("divebuddy-framegrab"), "--ring", name, "--wait", "0.3", "--out", "/tmp"});
+	EXPECT_EQ(r.status, 1) << "must refuse, not crash: " << r.err;
+	EXPECT_NE(r.err.find("width 100000"), std::string::npos) << r.err;
+
+	// Half-built: no magic yet.  It is finished (and a frame written) while framegrab waits.
+	w.h->width = 64;
+	w.h->stride = 64 * 3;
+	w.h->magic = 0;
+	dbtest::TempDir t;
+	pid_t g = dbtest::start({bin("divebuddy-framegrab"), "--ring", name, "--wait", "10", "--out", t.path},
+				t.file("out"), t.file("err"));
+	ASSERT_GT(g, 0);
+	std::this_thread::sleep_for(std::chrono::milliseconds(400));
+	w.h->magic = DB_FRAME_RING_MAGIC;
+	std::memset(db_frame_ring_begin(&w, 1), 0x40, 64 * 3 * 32);
+	db_frame_ring_commit(&w, 1, 0);
+	EXPECT_EQ(dbtest::wait_exit(g), 0) << dbtest::slurp(t.file("err"));
+	EXPECT_NE(dbtest::slurp(t.file("out")).find("frame 1 t 0.000 s 64x32 checksum ok"), std::string::npos)
+		<< dbtest::slurp(t.file("out")) << dbtest::slurp(t.file("err"));
+	EXPECT_EQ(dbtest::slurp(t.file("frame-000001.ppm")).size(), 13u + 64u * 32u * 3u);
+	db_frame_ring_close(&w);
 }
 
 } // namespace

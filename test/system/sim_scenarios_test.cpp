@@ -5,9 +5,12 @@
 // gets.  Each run is divebuddy-sim --launch with the real control and vision stacks.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
-#include <regex>
+#include <sys/stat.h>
+#include <cctype>
 #include <sstream>
 #include <thread>
 #include <unistd.h>
@@ -27,12 +30,16 @@ dbtest::Result sim(const std::string &scenario, const TempDir &dir, std::vector<
 	return dbtest::run(args);
 }
 
-// The number after `key` in text (e.g. "camera: 612 frames"), or -1.
+// The number just before " word" in text (e.g. 612 in "camera: 612 frames"), or -1.
 long number_before(const std::string &text, const std::string &word)
 {
-	std::smatch m;
-	if (std::regex_search(text, m, std::regex("([0-9]+) " + word)))
-		return std::stol(m[1]);
+	for (size_t at = text.find(" " + word); at != std::string::npos; at = text.find(" " + word, at + 1)) {
+		size_t start = at;
+		while (start > 0 && std::isdigit((unsigned char)text[start - 1]))
+			start--;
+		if (start < at)
+			return std::stol(text.substr(start, at - start));
+	}
 	return -1;
 }
 
@@ -85,6 +92,15 @@ TEST(SimScenarios, PoolDiverStreamsEveryFrameIntactAndIsBitIdentical)
 	for (std::string l; std::getline(gt, l);)
 		lines += !l.empty() && l[0] != '#';
 	EXPECT_EQ(lines, frames);
+	// Frames count from 1, one by one, as in the frame ring, VSTEP and divebuddy-framegrab.
+	std::istringstream gt2(dbtest::slurp(a.file("camera_truth.txt")));
+	long want = 1;
+	for (std::string l; std::getline(gt2, l);) {
+		if (l.empty() || l[0] == '#')
+			continue;
+		ASSERT_EQ(l.rfind("frame=" + std::to_string(want) + " ", 0), 0u) << "line " << want << ": " << l;
+		want++;
+	}
 	EXPECT_GT(dbtest::slurp(a.file("camera.avi")).size(), 100000u);
 
 	dbtest::Result r2 = sim("config/scenarios/pool-diver.ini", b, {"--record"});
@@ -122,6 +138,108 @@ TEST(SimScenarios, LiveReaderGetsIntactFramesWithoutJoiningTheLockstep)
 	}
 	EXPECT_EQ(ppm.rfind("P6\n720 480\n255\n", 0), 0u) << "not a 720x480 PPM";
 	EXPECT_EQ(ppm.size(), 15u + 720u * 480u * 3u);
+}
+
+double now_s()
+{
+	return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// A camera at 0.1 fps: ten simulated seconds between vision steps, far more telemetry than a UDP
+// receive buffer holds.  Each VSTEP must announce only what arrives (the vision stack used to
+// fail "announced telemetry did not arrive").
+TEST(SimScenarios, SlowCameraLongGapsBetweenVisionStepsLoseNothingAnnounced)
+{
+	TempDir dir;
+	std::string cam = dbtest::slurp("config/cameras/front-720x480.ini");
+	ASSERT_NE(cam.find("\nfps = 15\n"), std::string::npos);
+	cam.replace(cam.find("\nfps = 15\n"), 10, "\nfps = 0.1\n");
+	const std::string cam_path = write_file(dir, "slow-camera.ini", cam);
+	std::string sc = dbtest::slurp("config/scenarios/pool-diver.ini");
+	const std::string model = "model = config/cameras/front-720x480.ini";
+	ASSERT_NE(sc.find(model), std::string::npos);
+	sc.replace(sc.find(model), model.size(), "model = " + cam_path);
+	// What this is about is the relay, not the dive: whether the mission can be flown on a
+	// heartbeat every 10 s is the control stack's business (its vision-lost failsafe).
+	ASSERT_NE(sc.find("\n[expect]\n"), std::string::npos);
+	sc = sc.substr(0, sc.find("\n[expect]\n")) + "\n[expect]\nmission = any\n";
+	dbtest::Result r = sim(write_file(dir, "slow.ini", sc), dir);
+	EXPECT_EQ(r.err.find("did not arrive"), std::string::npos) << r.err;
+	EXPECT_EQ(r.status, 0) << r.out << r.err;
+	EXPECT_GT(number_before(r.out, "dropped between vision steps"), 0) << r.out;
+	EXPECT_GT(number_before(r.out, "sent to the vision stack"), 5) << r.out;
+}
+
+// After the vision mission ends nothing more is relayed to it (it gets no more VSTEPs).
+TEST(SimScenarios, NothingIsRelayedToVisionAfterItsMissionEnds)
+{
+	TempDir a, b;
+	// first-dive ends its mission some seconds before max_time_s; a long grace after it would
+	// have relayed telemetry all that time.
+	std::string sc = dbtest::slurp("config/scenarios/first-dive.ini");
+	ASSERT_NE(sc.find("end_grace_s = 2"), std::string::npos);
+	dbtest::Result r1 = sim("config/scenarios/first-dive.ini", a);
+	ASSERT_EQ(r1.status, 0) << r1.out << r1.err;
+	sc.replace(sc.find("end_grace_s = 2"), 15, "end_grace_s = 30");
+	dbtest::Result r2 = sim(write_file(b, "long-grace.ini", sc), b);
+	ASSERT_EQ(r2.status, 0) << r2.out << r2.err;
+	EXPECT_EQ(number_before(r1.out, "to vision"), number_before(r2.out, "to vision"))
+		<< "28 s more after the mission ended must relay nothing more:\n" << r1.out << r2.out;
+}
+
+// A ring name in use by a running simulator is refused by a second one, naming the segment;
+// Ctrl-C / SIGTERM ends a simulator waiting for its clients at once, and its ring goes with it.
+TEST(SimScenarios, SameFrameRingTwiceIsRefusedAndSigtermEndsTheWait)
+{
+	TempDir a, b;
+	const std::string ring = "/divebuddy-test-busy-" + std::to_string(getpid());
+	// Without --launch the simulator waits (20 s) for clients, its ring created.
+	pid_t first = dbtest::start({bin("divebuddy-sim"), "--scenario", "config/scenarios/beach.ini", "--quiet",
+				     "--run-dir", a.path, "--frame-ring", ring},
+				    a.file("out"), a.file("err"));
+	ASSERT_GT(first, 0);
+	struct stat st;
+	for (int i = 0; i < 200 && stat(("/dev/shm" + ring).c_str(), &st); i++)
+		usleep(10000);
+	ASSERT_EQ(stat(("/dev/shm" + ring).c_str(), &st), 0) << "the first simulator made no ring";
+	dbtest::Result second = dbtest::run({bin("divebuddy-sim"), "--scenario", "config/scenarios/beach.ini",
+					     "--quiet", "--run-dir", b.path, "--frame-ring", ring});
+	EXPECT_EQ(second.status, 1) << second.err;
+	EXPECT_NE(second.err.find("/dev/shm" + ring + " is in use by process " + std::to_string(first)), std::string::npos)
+		<< second.err;
+	EXPECT_EQ(stat(("/dev/shm" + ring).c_str(), &st), 0) << "the second simulator removed the first's ring";
+
+	usleep(300000);
+	const double t0 = now_s();
+	kill(first, SIGTERM);
+	EXPECT_EQ(dbtest::wait_exit(first), 1);
+	EXPECT_LT(now_s() - t0, 2.0) << "SIGTERM was ignored while waiting for clients";
+	EXPECT_NE(dbtest::slurp(a.file("err")).find("interrupted"), std::string::npos) << dbtest::slurp(a.file("err"));
+	EXPECT_NE(stat(("/dev/shm" + ring).c_str(), &st), 0) << "the ring outlived its simulator";
+}
+
+// A launched child that dies at start-up is reported as such, at once, not as a timeout.
+TEST(SimScenarios, ALaunchedChildThatDiesAtStartUpIsReported)
+{
+	TempDir dir;
+	const std::string fake = write_file(dir, "divebuddy-control", "#!/bin/sh\nexit 3\n");
+	ASSERT_EQ(chmod(fake.c_str(), 0755), 0);
+	const double t0 = now_s();
+	dbtest::Result r = sim("config/scenarios/first-dive.ini", dir, {"--no-vision", "--bindir", dir.path});
+	EXPECT_EQ(r.status, 1) << r.err;
+	EXPECT_NE(r.err.find("divebuddy-control exited with status 3"), std::string::npos) << r.err;
+	EXPECT_LT(now_s() - t0, 5.0) << "waited for the connection timeout";
+}
+
+// The logs are opened before anything starts: one that cannot be written is a usage error.
+TEST(SimScenarios, UnwritableTruthLogIsRefusedBeforeTheRunStarts)
+{
+	TempDir dir;
+	dbtest::Result r = sim("config/scenarios/first-dive.ini", dir, {"--truth-log", "/nonexistent-dir/truth.csv"});
+	EXPECT_EQ(r.status, 2) << r.err;
+	EXPECT_NE(r.err.find("--truth-log /nonexistent-dir/truth.csv"), std::string::npos) << r.err;
+	struct stat st;
+	EXPECT_NE(stat(dir.file("signing.key").c_str(), &st), 0) << "the clients were started anyway";
 }
 
 TEST(SimScenarios, BeachRobotRestsOnTheSandWithoutSinking)

@@ -376,6 +376,111 @@ TEST_F(ConfigLoad, LongCommentLineIsIgnoredAndLineNumbersStayRight)
 	expect_error(load(text), 3, "num", "bogus", "unknown key");
 }
 
+// libinih's buffer holds 199 characters: a setting of exactly 199 fits, 200 does not.
+TEST_F(ConfigLoad, LineOfExactly199CharactersIsAccepted)
+{
+	std::string pad = "s = hello";
+	std::string line = pad + std::string(199 - pad.size() - 2, ' ') + ";x"; // 199 characters
+	ASSERT_EQ(line.size(), 199u);
+	Out o;
+	int rc = load(with_line("s =", line), &o);
+	EXPECT_EQ(rc, 0) << "a 199-character line must load; got " << rc << ": " << err_;
+	EXPECT_STREQ(o.s, "hello");
+
+	std::string longer = line + "x"; // 200: one too many (a setting, not a comment)
+	rc = load(with_line("s =", longer));
+	EXPECT_EQ(rc, -EINVAL) << err_;
+	EXPECT_TRUE(contains(err_, path_ + ":10: line longer than 199 characters")) << err_;
+}
+
+// A NUL byte would end the line early for libinih: an error of its own at its line, and the
+// line after it is still read as a line (the old reader took it for the rest of a long line).
+TEST_F(ConfigLoad, NulByteIsReportedAtItsLineWithoutSwallowingTheNext)
+{
+	std::string text = std::string("[num]\nd = 1\0junk\n", 17) + "i = 4\n";
+	ASSERT_EQ(text.size(), 23u);
+	int rc = load(text);
+	EXPECT_EQ(rc, -EINVAL) << err_;
+	EXPECT_TRUE(contains(err_, path_ + ":2: NUL byte")) << err_;
+
+	// The NUL in a comment: still reported, and line numbers after it stay right.
+	text = std::string("; a\0b\n", 6) + "[num]\nbogus = 1\n";
+	rc = load(text);
+	EXPECT_TRUE(contains(err_, path_ + ":1: NUL byte")) << err_;
+}
+
+// libinih takes an indented line as the continuation of the previous value: refused, by name.
+TEST_F(ConfigLoad, IndentedSettingIsRefusedIndentedCommentIsNot)
+{
+	std::string text = with_line("i =", "i = 42\n   bogus = 1");
+	int rc = load(text);
+	EXPECT_EQ(rc, -EINVAL) << err_;
+	EXPECT_TRUE(contains(err_, path_ + ":5: indented line: settings must start at the beginning of the line"))
+		<< err_;
+	Out o;
+	rc = load(with_line("i =", "i = 42\n\t; an indented comment\n   \n"), &o);
+	EXPECT_EQ(rc, 0) << err_;
+	EXPECT_EQ(o.i, 42);
+}
+
+// Every shipped configuration still loads as far as indentation goes: none relies on it.
+TEST(ConfigShipped, NoShippedIniIsIndented)
+{
+	FILE *p = popen("find config -name '*.ini'", "r");
+	ASSERT_NE(p, nullptr);
+	char path[512];
+	int files = 0;
+	while (fgets(path, sizeof path, p)) {
+		path[strcspn(path, "\n")] = '\0';
+		files++;
+		std::istringstream in(read_all(path));
+		int n = 0;
+		for (std::string line; std::getline(in, line);) {
+			n++;
+			size_t at = line.find_first_not_of(" \t");
+			if (at != 0 && at != std::string::npos && line[at] != ';' && line[at] != '#' && line[at] != '\r')
+				ADD_FAILURE() << path << ":" << n << " is indented: '" << line << "'";
+		}
+	}
+	pclose(p);
+	EXPECT_GT(files, 5) << "run from the repository root";
+}
+
+// A long reason from the list-key hook reaches the message whole.
+int long_why(void *, const char *, const char *name, const char *, int, char *why, size_t whylen)
+{
+	if (strcmp(name, "item"))
+		return 0;
+	std::string w = "bad item (one of " + std::string(300, 'a') + " THE-END)";
+	snprintf(why, whylen, "%s", w.c_str());
+	return -1;
+}
+
+TEST_F(ConfigLoad, LongListKeyMessageIsNotCut)
+{
+	path_ = tmp_.write("list.ini", std::string(kValid) + "item = 3\n");
+	Out o;
+	int rc = db_config_load_ext(path_.c_str(), kKeys, kNKeys, &o, long_why, nullptr, err_);
+	EXPECT_EQ(rc, -EINVAL);
+	EXPECT_TRUE(contains(err_, path_ + ":11: [text] item: bad item")) << err_;
+	EXPECT_TRUE(contains(err_, "THE-END)")) << "cut short (" << strlen(err_) << " characters): " << err_;
+}
+
+// db_config_load_lines says where each key was set, 0 for a default.
+TEST_F(ConfigLoad, LinesTellWhereEachKeyWasSet)
+{
+	path_ = tmp_.write("lines.ini", kValid);
+	Out o;
+	int lines[kNKeys];
+	memset(lines, 0x5a, sizeof lines);
+	ASSERT_EQ(db_config_load_lines(path_.c_str(), kKeys, kNKeys, &o, nullptr, nullptr, lines, err_), 0) << err_;
+	const int want[kNKeys] = {3, 4, 8, 10, 5, 6, 0, 0, 0, 0, 0};
+	for (size_t i = 0; i < kNKeys; i++)
+		EXPECT_EQ(lines[i], want[i]) << "[" << kKeys[i].section << "] " << kKeys[i].name;
+	EXPECT_EQ(db_config_load_lines(path_.c_str(), kKeys, kNKeys, &o, nullptr, nullptr, nullptr, err_), 0)
+		<< "lines may be NULL";
+}
+
 // ---- the robot description ------------------------------------------------------------------
 
 const char kAqua[] = "config/aqua.ini";

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "../../sim/scenario.h"
+#include "db_config.h"
 
 namespace {
 
@@ -82,6 +83,74 @@ TEST(SimScenario, WorldsHaveTheirPresetsAndFilesOverrideThem)
 	EXPECT_EQ(faults.faults[6].kind, FaultKind::DriveDead);
 	EXPECT_EQ(faults.faults[6].leg, 1) << "ML";
 	EXPECT_DOUBLE_EQ(faults.faults[6].duration_s, 3);
+}
+
+// A scenario file with body after a minimal header (line 1 [scenario], 2 name, 3 max_time_s).
+std::string write_scenario(const std::string &body)
+{
+	std::string path = "/tmp/divebuddy-ut-scenario-" + std::to_string(getpid()) + ".ini";
+	std::ofstream(path) << "[scenario]\nname = t\nmax_time_s = 60\n" << body;
+	return path;
+}
+
+// Errors found after parsing still say the line of the key they are about.
+TEST(SimScenario, ChecksAfterParsingNameTheLine)
+{
+	struct Case {
+		std::string body, want;
+	} cases[] = {
+		{"[start]\nposition_m = 0 0 -9\n", ":5: [start] position_m: the start is below the ground"},
+		{"[cards]\nshow = 1 2 DICT_4X4_50 3\n", ":5: [cards] show: cards need a diver"},
+		{"[diver]\nwaypoint = 0 1 0 -2\n[cards]\nshow = 1 2 DICT_4X4_50 3\nshow = 4 2 DICT_4X4_50 3\n"
+		 "[vision]\nperiod_s = 0.0125\n",
+		 ":10: [vision] period_s: must be a whole number of milliseconds"},
+		{"[log]\n; why\ntruth_rate_hz = 3\n", ":6: [log] truth_rate_hz: must divide 1000"},
+		{"[diver]\ngait = crawl\n", ":5: [diver] gait: 'crawl' is not a gait"},
+		{"[expect]\nmin_frames = 10\n", ":5: [expect] min_frames: needs a camera"},
+		{"[world]\ntype = moon\n", ":5: [world] type: 'moon' is not a world"},
+		{"[faults]\nfault = 5 leak\nfault = 60 leak\n", ":6: [faults] fault: time 60 s is not before [scenario] max_time_s"},
+		{"[faults]\nfault = 1e300 leak\n", ":5: [faults] fault: time '1e300' is not a number of seconds in [0, 86400]"},
+		{"[faults]\nfault = 1 leak for=1e300\n", ":5: [faults] fault: for='1e300' is not a duration"},
+		{"[faults]\nfault = 1 pressure_out_of_range value=1e300\n", "expected Pa within"},
+		{"[faults]\nfault = 1 battery_sag value=1e9\n", "expected extra internal resistance in ohm, > 0 and <= 100"},
+		{"[faults]\nfault = 1 encoder_glitch leg=FL value=-1e12\n", "expected an offset in rad"},
+		{"[faults]\nfault = 1 drive_overheat leg=FL value=1e12\n", "expected extra heat in W"},
+	};
+	for (const Case &c : cases) {
+		const std::string path = write_scenario(c.body);
+		Scenario sc;
+		std::string err;
+		EXPECT_FALSE(scenario_load(path, sc, err)) << c.body;
+		EXPECT_NE(err.find(c.want), std::string::npos) << "for:\n" << c.body << "expected '" << c.want << "' in:\n" << err;
+		EXPECT_EQ(err.rfind(path, 0), 0u) << err;
+		unlink(path.c_str());
+	}
+	// A check on a key set in the file names the line of that key.
+	const std::string path = write_scenario("[diver]\nwaypoint = 0 1 0 -2\n[expect]\nmission = completes\n");
+	Scenario sc;
+	std::string err;
+	EXPECT_FALSE(scenario_load(path, sc, err));
+	EXPECT_NE(err.find(path + ":7: [expect] mission: there is no [vision] mission"), std::string::npos) << err;
+	unlink(path.c_str());
+}
+
+// The unknown-dictionary message lists every family and fits the loader's message buffer.
+TEST(SimScenario, UnknownDictionaryListsEveryFamilyWhole)
+{
+	// A long path, so that the message has the least room it will have in practice.
+	const std::string dir = "/tmp/divebuddy-ut-" + std::to_string(getpid()) + "-" + std::string(60, 'd');
+	ASSERT_EQ(system(("mkdir -p " + dir).c_str()), 0);
+	const std::string path = dir + "/bad.ini";
+	std::ofstream(path) << "[scenario]\nname = t\n[diver]\nwaypoint = 0 1 0 -2\n[cards]\nshow = 1 2 DICT_9X9_1 3\n";
+	Scenario sc;
+	std::string err;
+	EXPECT_FALSE(scenario_load(path, sc, err));
+	EXPECT_LT(err.size(), (size_t)DB_CONFIG_ERR_LEN - 1) << "cut at the buffer's end: " << err;
+	for (const char *want : {":6: [cards] show: unknown dictionary 'DICT_9X9_1'", "4X4", "7X7", "1000",
+				 "DICT_ARUCO_ORIGINAL", "16h5", "25h9", "36h10", "36h11}"})
+		EXPECT_NE(err.find(want), std::string::npos) << "no '" << want << "' in: " << err;
+	unlink(path.c_str());
+	rmdir(dir.c_str());
 }
 
 } // namespace
