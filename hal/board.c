@@ -1,10 +1,96 @@
 /* SPDX-License-Identifier: Apache-2.0 */
-/* Backend selection by name at start-up: the one place that knows which backends exist. */
+/* Backend selection by name at start-up: the one place that knows which backends exist, and
+ * where a board is composed from more than one backend's devices (the host board). */
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "hal_backends.h"
+#include "linux/linux.h"
+
+/* ---- the host board: fake devices, linux clock and UDP link -------------------------------- */
+
+struct host_board {
+	struct hal_board fake_board; /* owns the fake devices */
+	struct hal_fake *fake;
+	struct linux_clock clock;
+	struct udp_link link;
+};
+
+/* A level robot at rest 1 m deep in fresh water, with a fresh sample every tick.  The samples
+ * carry a little deterministic noise: the control stack (rightly) takes bit-identical samples
+ * for a hung sensor. */
+#define HOST_DEPTH_PA (101325.0 + 997.0 * 9.80665 * 1.0)
+
+static void host_on_wake(void *user, uint64_t now_us)
+{
+	struct hal_fake *f = user;
+	f->now_us = now_us; /* the fake motors timestamp their state with it */
+	uint32_t n = ++f->imu.seq;
+	double wobble = (double)((n * 2654435761u) >> 24) / 255.0 - 0.5; /* [-0.5, 0.5] */
+	f->imu.timestamp_us = now_us;
+	f->imu.gyro_rad_s[0] = 1e-3 * wobble;
+	f->imu.accel_m_s2[2] = -9.81 + 1e-2 * wobble;
+	f->depth.timestamp_us = now_us;
+	f->depth.pressure_pa = HOST_DEPTH_PA + 2.0 * wobble;
+	f->depth.seq++;
+}
+
+static void host_board_close(struct hal_board *b)
+{
+	struct host_board *h = b->priv;
+	udp_link_close(&h->link);
+	hal_board_close(&h->fake_board);
+	free(h);
+	b->priv = NULL;
+}
+
+int hal_host_open_udp(const struct hal_board_config *cfg, const struct hal_udp_config *udp,
+		      struct hal_board *b, char *err)
+{
+	struct host_board *h = calloc(1, sizeof *h); /* start-up only */
+	if (!h)
+		return -ENOMEM;
+	int rc = hal_fake_open(cfg, &h->fake_board, err);
+	if (rc) {
+		free(h);
+		return rc;
+	}
+	rc = udp_link_open(&h->link, udp, err);
+	if (rc) {
+		hal_board_close(&h->fake_board);
+		free(h);
+		return rc;
+	}
+	struct hal_fake *f = h->fake = hal_fake_of(&h->fake_board);
+	f->imu_rc = 0;
+	f->imu = (struct hal_imu_sample){.q_ned_frd = {1, 0, 0, 0}, .accel_m_s2 = {0, 0, -9.81}, .seq = 1};
+	f->depth_rc = 0;
+	f->depth = (struct hal_depth_sample){.pressure_pa = HOST_DEPTH_PA, .temperature_c = 20, .seq = 1};
+	linux_clock_open(&h->clock);
+	h->clock.on_wake = host_on_wake;
+	h->clock.user = f;
+
+	*b = h->fake_board;
+	b->clock = (struct hal_clock){&linux_clock_ops, &h->clock};
+	b->link = (struct hal_link){&udp_link_ops, &h->link};
+	b->close = host_board_close;
+	b->priv = h;
+	return 0;
+}
+
+int hal_host_open(const struct hal_board_config *cfg, struct hal_board *b, char *err)
+{
+	return hal_host_open_udp(cfg, NULL, b, err);
+}
+
+struct hal_fake *hal_host_fake(struct hal_board *b)
+{
+	return b->close == host_board_close ? ((struct host_board *)b->priv)->fake : NULL;
+}
+
+/* ---- selection by name --------------------------------------------------------------------- */
 
 static const struct {
 	const char *name;
@@ -12,6 +98,7 @@ static const struct {
 } backends[] = {
 	{"sim", hal_sim_open},
 	{"fake", hal_fake_open},
+	{"host", hal_host_open},
 };
 
 int hal_board_open(const struct hal_board_config *cfg, struct hal_board *b, char *err)
@@ -19,8 +106,8 @@ int hal_board_open(const struct hal_board_config *cfg, struct hal_board *b, char
 	for (size_t i = 0; i < sizeof backends / sizeof backends[0]; i++)
 		if (cfg->backend && !strcmp(cfg->backend, backends[i].name))
 			return backends[i].open(cfg, b, err);
-	snprintf(err, 256, "unknown HAL backend '%s' (known: sim, fake; the linux backend arrives "
-		 "with the hardware issue)", cfg->backend ? cfg->backend : "(none)");
+	snprintf(err, 256, "unknown HAL backend '%s' (known: sim, fake, host; the linux backend "
+		 "arrives with the hardware issue)", cfg->backend ? cfg->backend : "(none)");
 	return -EINVAL;
 }
 

@@ -15,6 +15,7 @@ trap 'rm -rf "$tmp"' EXIT
 # Google Benchmark programs: each benchmark's mean CPU time per iteration.
 for b in "$build"/bench/*; do
   [[ -x "$b" ]] || continue
+  [[ $(basename "$b") == control_callgrind ]] && continue # runs under callgrind in bench-rt.sh
   "$b" --benchmark_format=json --benchmark_min_time=0.5 > "$tmp/out.json" 2> "$tmp/err" || {
     echo "bench: $(basename "$b") failed:"; cat "$tmp/err"; exit 1; }
   python3 - "$tmp/out.json" "$(basename "$b")" >> "$results" <<'PY'
@@ -50,4 +51,8 @@ PY
 }
 rtf sim.rtf_physics config/scenarios/first-dive.ini
 rtf sim.rtf_camera config/scenarios/pool-diver.ini
+
+# The control loop in real time against cyclictest in the same run, with and without a MAVLink
+# flood, and its instructions per tick under callgrind (about 80 s; see the script).
+tools/bench-rt.sh "$build" "$results"
 cat "$results"
