@@ -1,6 +1,8 @@
 /* SPDX-License-Identifier: Apache-2.0 */
 #include "control.h"
 
+#include "rt.h"
+
 #include <errno.h>
 #include <math.h>
 #include <stddef.h>
@@ -368,7 +370,7 @@ static void job_safety(struct control *c, uint64_t now_us)
 		.max_drive_temp_c = c->max_drive_temp_c,
 		.roll_rad = c->roll_rad,
 		.pitch_rad = c->pitch_rad,
-		.overrun_alarm = false,
+		.overrun_alarm = c->loop && overrun_detector_alarm(&c->loop->overrun),
 	};
 	memcpy(in.drive_ok_us, c->drive_ok_us, sizeof in.drive_ok_us);
 	if (!armed)
@@ -610,24 +612,65 @@ static void job_depth_telemetry(struct control *c, uint64_t now_us)
 /* The job table: every periodic job, in execution order, with its rate (a [telemetry] key of
  * the configuration, or every tick). */
 #define EVERY_TICK SIZE_MAX
+static void job_loop_stats(struct control *c, uint64_t now_us);
+
+/* tunable: each job's time budget, ns (a run over it counts as an overrun in its statistics);
+ * the sum stays well inside the 1 ms period on a Pentium-M class PC104. */
 static const struct control_job {
 	const char *name;
 	void (*run)(struct control *c, uint64_t now_us);
 	size_t rate_hz_offset; /* offsetof(struct control_config, ...), or EVERY_TICK */
+	uint32_t budget_ns;
 } jobs[] = {
-	{"sensors", job_sensors, EVERY_TICK},
-	{"link_rx", job_link_rx, EVERY_TICK},
-	{"safety", job_safety, EVERY_TICK},
-	{"modes", job_modes, EVERY_TICK},
-	{"autopilot", job_autopilot, EVERY_TICK},
-	{"gait", job_gait, EVERY_TICK},
-	{"legs", job_legs, EVERY_TICK},
-	{"display", job_display, offsetof(struct control_config, display_hz)},
-	{"heartbeat", job_heartbeat, offsetof(struct control_config, heartbeat_hz)},
-	{"attitude", job_attitude, offsetof(struct control_config, attitude_hz)},
-	{"depth", job_depth_telemetry, offsetof(struct control_config, depth_hz)},
+	{"sensors", job_sensors, EVERY_TICK, 20000},
+	{"link_rx", job_link_rx, EVERY_TICK, 100000},
+	{"safety", job_safety, EVERY_TICK, 20000},
+	{"modes", job_modes, EVERY_TICK, 5000},
+	{"autopilot", job_autopilot, EVERY_TICK, 20000},
+	{"gait", job_gait, EVERY_TICK, 30000},
+	{"legs", job_legs, EVERY_TICK, 30000},
+	{"display", job_display, offsetof(struct control_config, display_hz), 100000},
+	{"heartbeat", job_heartbeat, offsetof(struct control_config, heartbeat_hz), 50000},
+	{"attitude", job_attitude, offsetof(struct control_config, attitude_hz), 20000},
+	{"depth", job_depth_telemetry, offsetof(struct control_config, depth_hz), 30000},
+	{"loop_stats", job_loop_stats, offsetof(struct control_config, loop_stats_hz), 20000},
 };
 #define N_JOBS (sizeof jobs / sizeof jobs[0])
+
+static uint32_t sat32(uint64_t v) { return v > UINT32_MAX ? UINT32_MAX : (uint32_t)v; }
+
+/* Loop timing in telemetry: one DIVEBUDDY_LOOP_STATS per call, cycling through the jobs, then
+ * the whole tick (job 255) and the wake-up latency (254), each over the interval since it was
+ * last sent.  One entry per call keeps the cost of a call small and constant. */
+static void job_loop_stats(struct control *c, uint64_t now_us)
+{
+	struct loopstats_summary s = {0}, wake = {0}, tick = {0};
+	const char *name;
+	uint8_t job;
+	if (c->stats_cursor < N_JOBS) {
+		loopstats_snapshot(&c->job_stats[c->stats_cursor], &s);
+		name = jobs[c->stats_cursor].name;
+		job = (uint8_t)c->stats_cursor;
+	} else if (c->loop) {
+		rt_loop_interval(c->loop, &wake, &tick);
+		bool w = c->stats_cursor == N_JOBS + 1;
+		s = w ? wake : tick;
+		name = w ? "wake" : "tick";
+		job = w ? 254 : 255;
+		s.budget_ns = sat32(c->period_us * 1000);
+	} else {
+		c->stats_cursor = 0;
+		return;
+	}
+	c->stats_cursor = c->stats_cursor + 1 >= N_JOBS + 2 ? 0 : c->stats_cursor + 1;
+	char n16[16] = {0};
+	memcpy(n16, name, strnlen(name, sizeof n16));
+	mavlink_message_t msg;
+	mavlink_msg_divebuddy_loop_stats_pack_status(c->mav.sysid, c->mav.compid, db_mav_tx(&c->mav), &msg,
+						     (uint32_t)(now_us / 1000), sat32(s.count), s.min_ns, s.mean_ns,
+						     s.p99_ns, s.max_ns, s.budget_ns, sat32(s.overruns), job, n16);
+	send_msg(c, &msg);
+}
 
 /* ---- commands ------------------------------------------------------------------------------ */
 
@@ -849,6 +892,7 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 		if (jobs[i].rate_hz_offset != EVERY_TICK)
 			memcpy(&r, (const char *)cfg + jobs[i].rate_hz_offset, sizeof r);
 		c->job_period[i] = r > 0 ? (uint32_t)fmax(1, llround(cfg->rate_hz / r)) : 1;
+		loopstats_init(&c->job_stats[i], jobs[i].budget_ns);
 	}
 	c->mode = CONTROL_MODE_BOOT;
 	c->battery_v = NAN;
@@ -860,9 +904,15 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 void control_tick(struct control *c, uint64_t now_us)
 {
 	c->now_us = now_us;
-	for (unsigned i = 0; i < N_JOBS; i++)
-		if (c->count.ticks % c->job_period[i] == 0)
-			jobs[i].run(c, now_us);
+	uint64_t t0 = hal_clock_now_ns(&c->hal->clock);
+	for (unsigned i = 0; i < N_JOBS; i++) {
+		if (c->count.ticks % c->job_period[i])
+			continue;
+		jobs[i].run(c, now_us);
+		uint64_t t1 = hal_clock_now_ns(&c->hal->clock);
+		loopstats_add(&c->job_stats[i], sat32(t1 - t0));
+		t0 = t1;
+	}
 	c->count.ticks++;
 }
 

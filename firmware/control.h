@@ -22,11 +22,14 @@
 #include "operator.h"
 #include "gait.h"
 #include "leg.h"
+#include "loopstats.h"
 #include "pid.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+struct rt_loop;
 
 struct control_counters {
 	uint64_t ticks;
@@ -100,8 +103,11 @@ struct control {
 	/* operator feedback: console, OLED, STATUSTEXT */
 	struct operator_feed op;
 	uint8_t fb[HAL_DISPLAY_FB_BYTES];
-	/* job scheduling: period of each job in ticks */
+	/* job scheduling: period of each job in ticks; timing of each (ns, from the real clock) */
 	uint32_t job_period[16];
+	struct loopstats job_stats[16];
+	unsigned stats_cursor;          /* the next DIVEBUDDY_LOOP_STATS entry to send */
+	struct rt_loop *loop;           /* the real-time loop (main sets it; NULL in tests) */
 };
 
 /*

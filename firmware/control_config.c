@@ -79,6 +79,7 @@ static const struct db_config_key keys[] = {
 	D("telemetry", "attitude_hz", attitude_hz, 0.2, 100, "10", "Hz"),
 	D("telemetry", "depth_hz", depth_hz, 0.2, 100, "10", "Hz"),
 	D("telemetry", "display_hz", display_hz, 0.5, 30, "5", "Hz, OLED redraw at most"),
+	D("telemetry", "loop_stats_hz", loop_stats_hz, 0.5, 100, "14", "DIVEBUDDY_LOOP_STATS entries per s, one job each"),
 };
 
 int control_config_load(const char *path, struct control_config *cfg, char *err)

@@ -42,6 +42,7 @@ struct control_config {
 	struct gait_settings gait;   /* loaded from gait_file */
 	double heartbeat_hz, attitude_hz, depth_hz;
 	double display_hz;           /* OLED redraws at most this often */
+	double loop_stats_hz;        /* DIVEBUDDY_LOOP_STATS entries per second (one job each) */
 };
 
 #define CONTROL_CONFIG_ERR_LEN 512

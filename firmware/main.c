@@ -311,6 +311,7 @@ int main(int argc, char **argv)
 	hal_clock_now(&board.clock, &start);
 	rt_loop_init(&loop, ctl.period_us, start, (uint32_t)cfg.overrun_limit,
 		     (uint64_t)(cfg.overrun_window_s * 1e6));
+	ctl.loop = &loop; /* its overrun detector feeds the overrun failsafe, its stats telemetry */
 	uint64_t run_for_us = (uint64_t)(run_for_s * 1e6);
 	int exit_code = 0;
 	while (!stop_requested) {

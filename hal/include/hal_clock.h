@@ -28,6 +28,12 @@ struct hal_clock_ops {
 	 * @retval -EIO        the time source failed
 	 */
 	int (*sleep_until)(struct hal_clock *clk, uint64_t deadline_us);
+	/*
+	 * Optional: a real clock in nanoseconds, to time the loop's jobs.  NULL where time is
+	 * simulated (fake, sim): job timings are then meaningless and read 0, which also keeps
+	 * lockstep telemetry deterministic.
+	 */
+	int (*now_ns)(struct hal_clock *clk, uint64_t *now_ns);
 };
 
 struct hal_clock {
@@ -40,6 +46,14 @@ static inline int hal_clock_now(struct hal_clock *c, uint64_t *now_us)
 	return c->ops->now(c, now_us);
 }
 
+/* Nanoseconds of the real clock, or 0 without one. */
+static inline uint64_t hal_clock_now_ns(struct hal_clock *c)
+{
+	uint64_t ns = 0;
+	if (c->ops->now_ns && c->ops->now_ns(c, &ns))
+		ns = 0;
+	return ns;
+}
 static inline int hal_clock_sleep_until(struct hal_clock *c, uint64_t deadline_us)
 {
 	return c->ops->sleep_until(c, deadline_us);

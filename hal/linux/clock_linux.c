@@ -46,4 +46,11 @@ static int linux_sleep_until(struct hal_clock *clk, uint64_t deadline_us)
 	return 0;
 }
 
-const struct hal_clock_ops linux_clock_ops = {.now = linux_now, .sleep_until = linux_sleep_until};
+static int linux_now_ns(struct hal_clock *clk, uint64_t *now_ns)
+{
+	*now_ns = linux_clock_now_ns(clk->priv);
+	return 0;
+}
+
+const struct hal_clock_ops linux_clock_ops = {.now = linux_now, .sleep_until = linux_sleep_until,
+					      .now_ns = linux_now_ns};

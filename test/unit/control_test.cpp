@@ -12,12 +12,14 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <set>
 #include <string>
 #include <vector>
 #include <unistd.h>
 
 #include "../../firmware/control.h"
 #include "../../firmware/control_config.h"
+#include "../../firmware/rt.h"
 #include "db_mav.h"
 #include "db_robot.h"
 #include "hal.h"
@@ -999,6 +1001,39 @@ TEST_F(Control, OperatorTextFromVisionReachesConsoleOledAndStatustext)
 	push(vision_, msg);
 	run(2);
 	EXPECT_EQ(console_lines_with("DIVE TO 3 M? YES/NO"), 1);
+}
+
+TEST_F(Control, LoopStatsInTelemetryAndSustainedOverrunsSurface)
+{
+	imu_ready();
+	depth_ready(0.5);
+	run_s(1.5);
+	std::vector<mavlink_message_t> st = of(MAVLINK_MSG_ID_DIVEBUDDY_LOOP_STATS);
+	ASSERT_GE(st.size(), 12u) << "one entry per job at loop_stats_hz";
+	std::set<std::string> names;
+	for (const mavlink_message_t &m : st) {
+		mavlink_divebuddy_loop_stats_t l = decode<mavlink_divebuddy_loop_stats_t>(m, mavlink_msg_divebuddy_loop_stats_decode);
+		names.insert(std::string(l.name, strnlen(l.name, sizeof l.name)));
+		EXPECT_GT(l.budget_ns, 0u);
+		EXPECT_GT(l.count, 0u) << l.name;
+	}
+	for (const char *j : {"sensors", "link_rx", "safety", "gait", "legs", "heartbeat"})
+		EXPECT_TRUE(names.count(j)) << "no stats for job " << j;
+
+	// The loop's overrun detector raises the overrun failsafe: open-loop surfacing.
+	static rt_loop loop;
+	rt_loop_init(&loop, 1000, t_, 50, 1000000);
+	c_.loop = &loop;
+	arm_at(2.0);
+	vision_heartbeat();
+	depth_target(2.0f);
+	run(10);
+	ASSERT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	loop.overrun.alarm = true;
+	run(1);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_TRUE(c_.open_loop_depth);
+	c_.loop = nullptr;
 }
 
 } // namespace
