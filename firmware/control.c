@@ -21,6 +21,9 @@
 #define DEPTH_MAX_PA 3000000.0
 /* tunable: time at the surface before a critical battery disarms. */
 #define SURFACED_DISARM_S 2.0
+/* tunable: the battery failsafes judge the pack's voltage low-passed over this time constant:
+ * each flipper stroke sags it for a moment, which says nothing about the charge. */
+#define BATTERY_TAU_S 1.0
 
 static double clamp(double v, double lo, double hi)
 {
@@ -305,8 +308,14 @@ static void job_sensors(struct control *c, uint64_t now_us)
 	c->leak = hal_gpio_get(&c->hal->gpio, HAL_GPIO_LEAK, &v) == 0 && v;
 	c->kill = hal_gpio_get(&c->hal->gpio, HAL_GPIO_KILL, &v) == 0 && v;
 	struct hal_power_sample p;
-	if (hal_power_read(&c->hal->power, &p) == 0 && isfinite(p.battery_v))
-		c->battery_v = p.battery_v;
+	if (hal_power_read(&c->hal->power, &p) == 0 && isfinite(p.battery_v) && p.battery_v > 0) {
+		if (!(c->battery_v > 0)) {
+			c->battery_v = p.battery_v;
+		} else {
+			double a = (double)c->period_us * 1e-6 / BATTERY_TAU_S;
+			c->battery_v += a * (p.battery_v - c->battery_v);
+		}
+	}
 }
 
 static void on_message(void *user, const mavlink_message_t *msg)

@@ -75,7 +75,7 @@ struct control {
 	uint64_t drive_ok_us[DB_LEGS];
 	double max_drive_temp_c;
 	bool leak, kill;
-	double battery_v;
+	double battery_v;      /* pack voltage, low-passed (BATTERY_TAU_S) */
 	/* commands, with the time each was last refreshed */
 	double depth_target_m;
 	double surge_cmd, yaw_rate_cmd;

@@ -37,6 +37,7 @@ const KindInfo kinds[kFaultKinds] = {
 	{FaultKind::BatterySag, "battery_sag", false, true, 0.25},
 	{FaultKind::LinkCut, "link_cut", false, false, 0},
 	{FaultKind::VisionKill, "vision_kill", false, false, 0},
+	{FaultKind::KillSwitch, "kill_switch", false, false, 0},
 };
 
 const KindInfo &info(FaultKind k) { return kinds[static_cast<unsigned>(k)]; }

@@ -28,6 +28,7 @@
 //   battery_sag              value ohm more internal resistance (a failing cell) [0.25]
 //   link_cut                 the vision <-> control link passes nothing while on
 //   vision_kill              the vision process is killed at t (instantaneous: no for=)
+//   kill_switch              the magnetic kill switch is pulled: its line reads 1 while on
 #ifndef DB_SIM_FAULTS_H
 #define DB_SIM_FAULTS_H
 
@@ -55,8 +56,9 @@ enum class FaultKind {
 	BatterySag,
 	LinkCut,
 	VisionKill,
+	KillSwitch,
 };
-constexpr unsigned kFaultKinds = 13;
+constexpr unsigned kFaultKinds = 14;
 
 struct Fault {
 	double t_s = 0;

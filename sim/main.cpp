@@ -47,6 +47,7 @@ struct Options {
 	std::string scenario, robot = "config/aqua.ini", control_config = "config/control.ini";
 	std::string run_dir = "build/run/sim", socket, truth, bindir, camera, frame_ring;
 	bool launch = false, no_vision = false, no_camera = false, record = false, quiet = false;
+	bool control_config_given = false;
 	double speed = 0;
 	long seed = -1;
 	int cpu = -1; // -1: the CPU we start on; -2: any (no pinning)
@@ -146,7 +147,10 @@ int parse_args(int argc, char **argv, Options &o)
 		case 'S': o.scenario = optarg; break;
 		case 'r': o.robot = optarg; break;
 		case 'l': o.launch = true; break;
-		case OPT_CONTROL_CONFIG: o.control_config = optarg; break;
+		case OPT_CONTROL_CONFIG:
+			o.control_config = optarg;
+			o.control_config_given = true;
+			break;
 		case OPT_BINDIR: o.bindir = optarg; break;
 		case OPT_NO_VISION: o.no_vision = true; break;
 		case OPT_CAMERA: o.camera = optarg; break;
@@ -516,6 +520,8 @@ int main(int argc, char **argv)
 			std::fprintf(stderr, "divebuddy-sim: %s\n", kerr);
 			return 1;
 		}
+		if (!o.control_config_given && !sc.control_config.empty())
+			o.control_config = sc.control_config; /* the scenario's own, unless overridden */
 		control_pid = spawn({o.bindir + "/divebuddy-control", "--config", o.control_config, "--robot", o.robot,
 				     "--backend", "sim", "--sim-socket", o.socket, "--key", key, "--quiet"},
 				    err);
@@ -574,6 +580,13 @@ int main(int argc, char **argv)
 	faults.apply(0, phys, sensors);
 	sensors.update(0, phys);
 	Judge judge{sc.expect.depth_m, sc.expect.depth_tolerance_m};
+	// For the failsafe checks: when each expected console text first appeared, and when the
+	// robot reached the surface after the first fault.
+	std::vector<double> console_seen_s(sc.expect.console.size(), -1);
+	double first_fault_s = -1, surfaced_after_fault_s = -1;
+	for (const Fault &f : sc.faults)
+		if (first_fault_s < 0 || f.t_s < first_fault_s)
+			first_fault_s = f.t_s;
 	LegCommand legs[DB_LEGS];
 	uint64_t t_us = 0, end_us = (uint64_t)(sc.max_time_s * 1e6);
 	bool mission_finished = false, timed_out = true, vision_killed = false;
@@ -658,6 +671,10 @@ int main(int argc, char **argv)
 			break;
 		}
 		for (const auto &line : act.console)
+			for (size_t k = 0; k < sc.expect.console.size(); k++)
+				if (console_seen_s[k] < 0 && line.find(sc.expect.console[k].text) != std::string::npos)
+					console_seen_s[k] = t_us * 1e-6;
+		for (const auto &line : act.console)
 			std::printf("[control] %7.2f s  %s\n", t_us * 1e-6, line.c_str());
 		for (unsigned i = 0; i < DB_LEGS; i++) {
 			legs[i].enabled = act.act.motor_enable[i];
@@ -677,6 +694,9 @@ int main(int argc, char **argv)
 		for (unsigned i = 0; i < DB_LEGS; i++)
 			on_ground = on_ground || phys.leg(i).in_contact;
 		judge.add(t_us * 1e-6, b, sc.start_pos_m, on_ground);
+		if (first_fault_s >= 0 && surfaced_after_fault_s < 0 && t_us * 1e-6 >= first_fault_s &&
+		    -b.pos_m[2] <= sc.expect.surface_depth_m)
+			surfaced_after_fault_s = t_us * 1e-6;
 
 		if (t_us % truth_period_us == 0) {
 			std::fprintf(truth, "%.3f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g",
@@ -772,6 +792,17 @@ int main(int argc, char **argv)
 		check(vision_rc == 0, buf);
 	} else if (want_vision && x.mission == Expect::Mission::Fails) {
 		check(mission_finished && mission_status != 0, "vision mission failed, as expected");
+	}
+	for (size_t k = 0; k < x.console.size(); k++) {
+		std::snprintf(buf, sizeof buf, "control says '%.60s' by %.2f s (%s)", x.console[k].text.c_str(),
+			      x.console[k].by_s, console_seen_s[k] < 0 ? "never" : (std::to_string(console_seen_s[k]).substr(0, 6) + " s").c_str());
+		check(console_seen_s[k] >= 0 && console_seen_s[k] <= x.console[k].by_s + 1e-9, buf);
+	}
+	if (x.surfaced_within_s >= 0) {
+		double took = surfaced_after_fault_s < 0 ? -1 : surfaced_after_fault_s - first_fault_s;
+		std::snprintf(buf, sizeof buf, "surfaced within %.1f s of the fault at %.1f s (%s)", x.surfaced_within_s,
+			      first_fault_s, took < 0 ? "never" : (std::to_string(took).substr(0, 5) + " s").c_str());
+		check(took >= 0 && took <= x.surfaced_within_s, buf);
 	}
 	if (x.min_frames >= 0 && cam.renderer) {
 		std::snprintf(buf, sizeof buf, "camera frames seen intact >= %ld (%" PRIu64 ", %" PRIu64 " bad)",

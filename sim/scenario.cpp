@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <sstream>
+#include <unistd.h>
 
 #include "db_config.h"
 
@@ -37,6 +38,8 @@ struct Raw {
 	double e_depth, e_tol, e_settle, e_forward, e_surface, e_max_depth, e_walk;
 	char e_mission[16];
 	int e_frames;
+	double e_surfaced_within;
+	char control[256];
 };
 
 #define OFF(f) offsetof(Raw, f)
@@ -93,6 +96,9 @@ const db_config_key keys[] = {
 	D("expect", "max_depth_m", e_max_depth, -1, 200, "-1", "never deeper than, m"),
 	D("expect", "min_walk_m", e_walk, -1, 1000, "-1", "m walked with legs on the ground"),
 	S("expect", "mission", e_mission, "", "completes, fails or any"),
+	D("expect", "surfaced_within_s", e_surfaced_within, -1, 86400, "-1",
+	  "s after the first fault by which the robot is at surface_depth_m (0.3 m if not given)"),
+	S("control", "config", control, "", "the control stack's configuration for this scenario"),
 	{"expect", "min_frames", DB_CONFIG_INT, OFF(e_frames), 0, -1, 100000000, "-1",
 	 "camera frames the vision stack must see, checked"},
 };
@@ -270,6 +276,17 @@ int list_key(void *user, const char *section, const char *name, const char *valu
 			}
 		}
 		sc.scene.targets.push_back(g);
+		return 1;
+	}
+	if (sec == "expect" && key == "console") {
+		Expect::ConsoleLine l;
+		std::istringstream in(value);
+		if (!(in >> l.by_s) || !std::isfinite(l.by_s) || l.by_s < 0)
+			return set_why(why, whylen, "expected '<by_s> <text>': the time by which the control console shows text");
+		std::getline(in >> std::ws, l.text);
+		if (l.text.empty())
+			return set_why(why, whylen, "no text after the time");
+		sc.expect.console.push_back(l);
 		return 1;
 	}
 	if (sec == "faults" && key == "fault") {
@@ -452,6 +469,14 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 	x.check_walk = r.e_walk >= 0;
 	x.min_walk_m = r.e_walk;
 	x.min_frames = r.e_frames;
+	x.surfaced_within_s = r.e_surfaced_within;
+	if (x.surfaced_within_s >= 0 && sc.faults.empty())
+		return err = at("expect", "surfaced_within_s", "counts from the first fault: add a [faults] line"), false;
+	if (x.surfaced_within_s >= 0 && !x.check_surface)
+		x.surface_depth_m = 0.3;
+	sc.control_config = r.control;
+	if (!sc.control_config.empty() && access(sc.control_config.c_str(), R_OK))
+		return err = at("control", "config", "cannot read '" + sc.control_config + "'"), false;
 	const std::string m = r.e_mission;
 	if (m.empty())
 		x.mission = sc.mission.empty() ? Expect::Mission::Any : Expect::Mission::Completes;

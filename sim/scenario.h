@@ -31,6 +31,14 @@ struct Expect {
 	long min_frames = -1;           // camera frames the vision stack must have seen, checked
 	bool check_walk = false;
 	double min_walk_m = 0;          // distance covered over the ground with legs in contact
+	// The control stack's console must show each text by its time (a failsafe's action and
+	// its time bound): [expect] console = <by_s> <text...>, repeated.
+	struct ConsoleLine {
+		double by_s;
+		std::string text;
+	};
+	std::vector<ConsoleLine> console;
+	double surfaced_within_s = -1;  // after the first fault: at surface_depth_m by then
 };
 
 struct Scenario {
@@ -46,6 +54,8 @@ struct Scenario {
 	std::string camera;             // camera model file; "" = no camera
 	bool record = false;            // write RUN_DIR/camera.avi and camera_truth.txt
 	std::string sensors = "config/sim-sensors.ini";
+	std::string control_config;     // [control] config: the control stack's configuration
+	                                // for this scenario ("" = divebuddy-sim's --control-config)
 	Scene scene;
 	std::vector<Fault> faults;
 	double truth_rate_hz = 50;

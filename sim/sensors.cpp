@@ -168,6 +168,7 @@ void Sensors::set_fault(FaultKind kind, bool active, int leg, double value)
 			leak_since_us_ = kNever;
 		break;
 	case FaultKind::BatterySag: battery_.set_extra_resistance_ohm(active ? value : 0); break;
+	case FaultKind::KillSwitch: kill_on_ = active; break;
 	case FaultKind::DriveStuck:
 	case FaultKind::DriveOverheat:
 	case FaultKind::LinkCut:
@@ -414,7 +415,7 @@ void Sensors::fill(sim_wire_step &step, const bool drive_enabled[DB_LEGS]) const
 			step.motor[i].status = drive_enabled[i] ? HAL_MOTOR_ENABLED : HAL_MOTOR_DISABLED;
 	}
 	step.gpio[HAL_GPIO_LEAK] = leak_wet_ ? 1 : 0;
-	step.gpio[HAL_GPIO_KILL] = 0;
+	step.gpio[HAL_GPIO_KILL] = kill_on_ ? 1 : 0;
 	step.gps = gps_;
 	step.battery_v = battery_meas_v_;
 }

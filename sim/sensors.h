@@ -189,6 +189,7 @@ private:
 	bool depth_stuck_ = false, depth_oor_ = false;
 	double depth_stuck_value_ = 0, depth_oor_pa_ = 0;
 	bool leak_on_ = false;
+	bool kill_on_ = false; // kill switch pulled (a fault)
 	bool drive_dead_[DB_LEGS] = {};
 	bool encoder_glitch_[DB_LEGS] = {};
 	double encoder_glitch_rad_[DB_LEGS] = {};

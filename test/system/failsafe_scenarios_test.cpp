@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: Apache-2.0
+//
+// Every failsafe as a simulation: each config/scenarios/fault-*.ini scripts a fault in the first
+// dive and says, in [expect], which failsafe the control stack must announce, by when, and how
+// soon the robot must be at the surface.  divebuddy-sim checks those against ground truth and
+// the control stack's console; this test runs them all and asserts the checks ran and passed.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cctype>
+#include <dirent.h>
+#include <string>
+#include <vector>
+
+#include "test_proc.h"
+
+namespace {
+
+std::vector<std::string> fault_scenarios()
+{
+	std::vector<std::string> out;
+	if (DIR *d = opendir("config/scenarios")) {
+		while (dirent *e = readdir(d)) {
+			std::string f = e->d_name;
+			if (f.rfind("fault-", 0) == 0 && f.size() > 4 && f.substr(f.size() - 4) == ".ini")
+				out.push_back("config/scenarios/" + f);
+		}
+		closedir(d);
+	}
+	std::sort(out.begin(), out.end());
+	return out;
+}
+
+class FailsafeScenario : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(FailsafeScenario, ActsWithinItsTimeBound)
+{
+	dbtest::TempDir dir;
+	dbtest::Result r = dbtest::run({dbtest::bin("divebuddy-sim"), "--launch", "--scenario", GetParam(), "--quiet",
+					"--run-dir", dir.path});
+	EXPECT_EQ(r.status, 0) << GetParam() << "\n" << r.out << r.err;
+	EXPECT_EQ(r.out.find("FAILED"), std::string::npos) << r.out;
+	std::string ev = dbtest::slurp(dir.file("events.log"));
+	EXPECT_NE(ev.find(" fault "), std::string::npos) << "the fault was never switched on:\n" << ev;
+	bool judged = r.out.find("check control says") != std::string::npos ||
+		      r.out.find("check surfaced within") != std::string::npos;
+	if (GetParam().find("fault-sensors") == std::string::npos) { // that one is a catalogue, disarmed
+		EXPECT_TRUE(judged) << "a failsafe scenario must assert the action and its time bound:\n" << r.out;
+	}
+}
+
+std::string name_of(const ::testing::TestParamInfo<std::string> &p)
+{
+	std::string n = p.param.substr(p.param.rfind('/') + 1);
+	n = n.substr(0, n.size() - 4);
+	for (char &c : n)
+		if (!isalnum((unsigned char)c))
+			c = '_';
+	return n;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllFaults, FailsafeScenario, ::testing::ValuesIn(fault_scenarios()), name_of);
+
+TEST(FailsafeScenarios, EveryFailsafeTheSimulatorCanCauseHasOne)
+{
+	std::vector<std::string> s = fault_scenarios();
+	for (const char *want : {"fault-vision-kill", "fault-link-cut", "fault-leak", "fault-drive-dead", "fault-imu",
+				 "fault-depth-sensor", "fault-battery", "fault-overheat", "fault-kill"}) {
+		bool found = false;
+		for (const std::string &f : s)
+			found |= f.find(std::string(want) + ".ini") != std::string::npos;
+		EXPECT_TRUE(found) << want << ".ini missing";
+	}
+}
+
+} // namespace
