@@ -885,13 +885,19 @@ TEST_F(Control, DepthSensorStuckOrOutOfRangeSurfacesOpenLoop)
 TEST_F(Control, BatteryLowSurfacesCriticalDisarmsAtTheSurface)
 {
 	DIVING();
+	// The failsafes judge the voltage low-passed over 1 s: from 16.4 V a step to 13.9 V is below
+	// 14.0 V after ln(2.5 / 0.1) = 3.2 s, and low for battery_low_s (5 s) at 8.2 s.
 	fake_->power.battery_v = 13.9;
-	run_alive(4.9);
-	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within battery_low_s";
-	run_alive(0.2);
+	run_alive(0.5);
+	EXPECT_GT(c_.battery_v, 14.0) << "a momentary sag is not a low battery";
+	run_alive(7.4);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within battery_low_s of the filtered voltage crossing";
+	run_alive(0.6);
 	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_BATTERY_LOW));
+	// 13.0 V: below 13.2 V after about 1.5 s, critical 2 s later.
 	fake_->power.battery_v = 13.0;
-	run_alive(2.1);
+	run_alive(3.8);
 	EXPECT_TRUE(c_.fsr.raised & (1u << FS_BATTERY_CRITICAL));
 	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "not yet at the surface";
 	depth_ready(0.1);
