@@ -27,6 +27,7 @@
 #include "db_robot.h"
 #include "lockstep.h"
 #include "faults.h"
+#include "oled_png.h"
 #include "physics.h"
 #include "recorder.h"
 #include "render.h"
@@ -580,6 +581,8 @@ int main(int argc, char **argv)
 	faults.apply(0, phys, sensors);
 	sensors.update(0, phys);
 	Judge judge{sc.expect.depth_m, sc.expect.depth_tolerance_m};
+	uint8_t oled_fb[HAL_DISPLAY_FB_BYTES] = {0};
+	uint64_t oled_frames = 0, oled_saved_us = UINT64_MAX;
 	// For the failsafe checks: when each expected console text first appeared, and when the
 	// robot reached the surface after the first fault.
 	std::vector<double> console_seen_s(sc.expect.console.size(), -1);
@@ -670,6 +673,18 @@ int main(int argc, char **argv)
 			timed_out = false;
 			break;
 		}
+		if (act.act.display_dirty) {
+			std::memcpy(oled_fb, act.act.fb, sizeof oled_fb);
+			oled_frames++;
+			// With a recording, the OLED too: a PNG per new frame, at most one per second.
+			if ((o.record || sc.record) && (oled_saved_us == UINT64_MAX || t_us - oled_saved_us >= 1000000)) {
+				char name[64];
+				std::snprintf(name, sizeof name, "/oled-%08.3f.png", t_us * 1e-6);
+				std::string e;
+				if (oled_save_png(oled_fb, o.run_dir + name, e))
+					oled_saved_us = t_us;
+			}
+		}
 		for (const auto &line : act.console)
 			for (size_t k = 0; k < sc.expect.console.size(); k++)
 				if (console_seen_s[k] < 0 && line.find(sc.expect.console[k].text) != std::string::npos)
@@ -748,6 +763,11 @@ int main(int argc, char **argv)
 			    " sent to the vision stack, %" PRIu64 " seen intact, %" PRIu64 " not\n",
 			    cam.count, cam.model.width, cam.model.height, cam.count ? 1e3 * cam.render_s / cam.count : 0,
 			    cam.recording ? " and record" : "", cam.sent, cam.seen_ok, cam.seen_bad);
+	if (oled_frames) { // the operator's OLED as the run left it
+		std::string e;
+		if (!oled_save_png(oled_fb, o.run_dir + "/oled.png", e))
+			std::fprintf(stderr, "divebuddy-sim: %s\n", e.c_str());
+	}
 	if (g_stop) {
 		std::printf("[sim] interrupted\n");
 		return 1;

@@ -42,6 +42,8 @@ TEST_P(FailsafeScenario, ActsWithinItsTimeBound)
 	EXPECT_EQ(r.out.find("FAILED"), std::string::npos) << r.out;
 	std::string ev = dbtest::slurp(dir.file("events.log"));
 	EXPECT_NE(ev.find(" fault "), std::string::npos) << "the fault was never switched on:\n" << ev;
+	std::string png = dbtest::slurp(dir.file("oled.png"));
+	EXPECT_EQ(png.substr(1, 3), "PNG") << "the simulator saves the operator's OLED as the run left it";
 	bool judged = r.out.find("check control says") != std::string::npos ||
 		      r.out.find("check surfaced within") != std::string::npos;
 	if (GetParam().find("fault-sensors") == std::string::npos) { // that one is a catalogue, disarmed
