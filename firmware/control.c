@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: Apache-2.0 */
 #include "control.h"
 
+#include "blackbox.h"
 #include "rt.h"
 
 #include <errno.h>
@@ -63,6 +64,8 @@ static void operator_say(struct control *c, enum operator_kind kind, uint8_t sev
 	char line[HAL_CONSOLE_LINE_MAX + 1];
 	operator_console_line(l, line, sizeof line);
 	console(c, line);
+	if (c->bb)
+		(void)blackbox_log_text(c->bb, c->now_us, l->severity, l->text);
 	mavlink_message_t msg;
 	char t[MAVLINK_MSG_STATUSTEXT_FIELD_TEXT_LEN] = {0};
 	memcpy(t, l->text, strnlen(l->text, sizeof t)); /* MAVLink: not NUL-terminated when full */
@@ -104,6 +107,8 @@ static void set_mode(struct control *c, enum control_mode to, const char *reason
 	enum control_mode from = c->mode;
 	if (to == from)
 		return;
+	if (c->bb)
+		(void)blackbox_log_mode(c->bb, c->now_us, (uint8_t)from, (uint8_t)to, reason);
 	c->mode = to;
 	c->mode_since_us = c->now_us;
 	bool was = mode_armed(from), is = mode_armed(to);
@@ -343,6 +348,9 @@ static void announce_failsafes(struct control *c, const struct failsafe_result *
 		const struct failsafe_info *fi = &failsafe_table[id];
 		if (id == FS_PILOT_INPUT)
 			continue; /* routine: a command simply stopped coming */
+		if (c->bb && ((r->newly_raised | r->newly_cleared) & (1u << id)))
+			(void)blackbox_log_failsafe(c->bb, c->now_us, (uint8_t)id, (uint8_t)fi->action,
+						    (r->newly_raised >> id) & 1, fi->name);
 		if (r->newly_raised & (1u << id)) {
 			snprintf(line, sizeof line, "failsafe %s: %s", fi->name, failsafe_action_name(fi->action));
 			statustext(c, fi->action >= FSA_SURFACE ? MAV_SEVERITY_CRITICAL : MAV_SEVERITY_WARNING, line);
@@ -623,6 +631,37 @@ static void job_depth_telemetry(struct control *c, uint64_t now_us)
 #define EVERY_TICK SIZE_MAX
 static void job_loop_stats(struct control *c, uint64_t now_us);
 
+/* The black box's telemetry snapshot (copies only; the writer thread does the I/O). */
+static void job_blackbox(struct control *c, uint64_t now_us)
+{
+	if (!c->bb)
+		return;
+	struct db_bb_snapshot s;
+	memset(&s, 0, sizeof s);
+	s.mode = (uint32_t)c->mode;
+	s.failsafe_bits = c->fsr.raised;
+	s.depth_m = (float)c->depth_m;
+	s.depth_target_m = (float)c->depth_target_m;
+	s.roll_rad = (float)c->roll_rad;
+	s.pitch_rad = (float)c->pitch_rad;
+	s.yaw_rad = (float)c->yaw_rad;
+	const double e[5] = {c->eff.surge, c->eff.heave, c->eff.pitch, c->eff.roll, c->eff.yaw};
+	for (int i = 0; i < 5; i++)
+		s.effort[i] = (float)e[i];
+	for (unsigned i = 0; i < DB_LEGS; i++) {
+		s.leg_angle_rad[i] = (float)c->motor[i].angle_rad;
+		s.leg_target_rad[i] = (float)c->legs[i].angle_rad;
+		s.leg_current_a[i] = (float)c->motor[i].current_a;
+		s.leg_temp_c[i] = (float)c->motor[i].temperature_c;
+	}
+	s.battery_v = (float)c->battery_v;
+	if (c->loop) {
+		s.loop_max_ns = c->loop->tick.max_ns;
+		s.loop_overruns = (uint32_t)c->loop->missed;
+	}
+	(void)blackbox_log_snapshot(c->bb, now_us, &s);
+}
+
 /* tunable: each job's time budget, ns (a run over it counts as an overrun in its statistics);
  * the sum stays well inside the 1 ms period on a Pentium-M class PC104. */
 static const struct control_job {
@@ -643,6 +682,7 @@ static const struct control_job {
 	{"attitude", job_attitude, offsetof(struct control_config, attitude_hz), 20000},
 	{"depth", job_depth_telemetry, offsetof(struct control_config, depth_hz), 30000},
 	{"loop_stats", job_loop_stats, offsetof(struct control_config, loop_stats_hz), 20000},
+	{"blackbox", job_blackbox, offsetof(struct control_config, blackbox_hz), 5000},
 };
 #define N_JOBS (sizeof jobs / sizeof jobs[0])
 
@@ -685,6 +725,8 @@ static void job_loop_stats(struct control *c, uint64_t now_us)
 
 static void ack(struct control *c, const mavlink_message_t *from, uint16_t command, uint8_t result)
 {
+	if (c->bb) /* every command the robot answered, with its answer */
+		(void)blackbox_log_command(c->bb, c->now_us, from->msgid, from->sysid, from->compid, command, result, "");
 	mavlink_message_t msg;
 	mavlink_msg_command_ack_pack_status(c->mav.sysid, c->mav.compid, db_mav_tx(&c->mav), &msg,
 					    command, result, 0, 0, from->sysid, from->compid);

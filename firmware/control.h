@@ -30,6 +30,7 @@ extern "C" {
 #endif
 
 struct rt_loop;
+struct blackbox;
 
 struct control_counters {
 	uint64_t ticks;
@@ -108,6 +109,7 @@ struct control {
 	struct loopstats job_stats[16];
 	unsigned stats_cursor;          /* the next DIVEBUDDY_LOOP_STATS entry to send */
 	struct rt_loop *loop;           /* the real-time loop (main sets it; NULL in tests) */
+	struct blackbox *bb;            /* the black box (main sets it; NULL: none) */
 };
 
 /*

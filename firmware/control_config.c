@@ -79,6 +79,9 @@ static const struct db_config_key keys[] = {
 	D("telemetry", "attitude_hz", attitude_hz, 0.2, 100, "10", "Hz"),
 	D("telemetry", "depth_hz", depth_hz, 0.2, 100, "10", "Hz"),
 	D("telemetry", "display_hz", display_hz, 0.5, 30, "5", "Hz, OLED redraw at most"),
+	D("telemetry", "blackbox_hz", blackbox_hz, 1, 1000, "50", "black-box snapshots per s"),
+	{"blackbox", "path", DB_CONFIG_STRING, OFF(blackbox_path), SZ(blackbox_path), 0, 0, "",
+	 "folder (a file per run, named by its start time) or file; empty = no black box"},
 	D("telemetry", "loop_stats_hz", loop_stats_hz, 0.5, 100, "14", "DIVEBUDDY_LOOP_STATS entries per s, one job each"),
 };
 

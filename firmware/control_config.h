@@ -42,7 +42,9 @@ struct control_config {
 	struct gait_settings gait;   /* loaded from gait_file */
 	double heartbeat_hz, attitude_hz, depth_hz;
 	double display_hz;           /* OLED redraws at most this often */
-	double loop_stats_hz;        /* DIVEBUDDY_LOOP_STATS entries per second (one job each) */
+	double loop_stats_hz;
+	double blackbox_hz;          /* black-box telemetry snapshots per second */
+	char blackbox_path[256];     /* folder or file of the black box; "" = none */        /* DIVEBUDDY_LOOP_STATS entries per second (one job each) */
 };
 
 #define CONTROL_CONFIG_ERR_LEN 512

@@ -12,6 +12,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "blackbox.h"
 #include "control.h"
 #include "db_mav.h"
 #include "db_robot.h"
@@ -129,6 +130,8 @@ static void usage(FILE *f)
 		"      --stats-json FILE at exit, write the loop's timing (wake-up latency, tick\n"
 		"                        duration, missed periods) to FILE as one JSON object\n"
 		"  -k, --key FILE        MAVLink signing key (overrides [link] key_file)\n"
+		"      --blackbox PATH   black box: a folder (one file per run, named by its start\n"
+		"                        time) or a new file (overrides [blackbox] path)\n"
 		"      --allow-unsigned  development only: accept unsigned MAVLink\n"
 		"  -q, --quiet           no start-up and shutdown lines on stderr\n"
 		"  -h, --help            this text\n"
@@ -141,7 +144,7 @@ int main(int argc, char **argv)
 {
 	const char *config_path = "config/control.ini", *robot_path = "config/aqua.ini";
 	const char *backend = NULL, *sim_socket = NULL, *key_file = NULL;
-	const char *udp_bind = NULL, *udp_peer = NULL, *stats_json = NULL;
+	const char *udp_bind = NULL, *udp_peer = NULL, *stats_json = NULL, *bb_path = NULL;
 	bool allow_unsigned = false, quiet = false;
 	long rt_priority = LONG_MIN, rt_cpu = LONG_MIN;
 	double run_for_s = 0;
@@ -153,6 +156,7 @@ int main(int argc, char **argv)
 		{"udp-port", required_argument, 0, 'P'}, {"udp-peer", required_argument, 0, 'E'},
 		{"rt-priority", required_argument, 0, 'R'}, {"cpu", required_argument, 0, 'C'},
 		{"run-for", required_argument, 0, 'T'}, {"stats-json", required_argument, 0, 'J'},
+		{"blackbox", required_argument, 0, 'B'},
 		{0, 0, 0, 0},
 	};
 	int o;
@@ -169,6 +173,7 @@ int main(int argc, char **argv)
 		case 'P': udp_bind = optarg; break;
 		case 'E': udp_peer = optarg; break;
 		case 'J': stats_json = optarg; break;
+		case 'B': bb_path = optarg; break;
 		case 'R':
 			if (parse_long(optarg, 0, 99, &rt_priority))
 				return bad_value("--rt-priority", optarg, "0..99");
@@ -279,6 +284,28 @@ int main(int argc, char **argv)
 		fprintf(stderr, "divebuddy-control: %s backend, %.0f Hz, MAVLink %s\n", cfg.backend,
 			cfg.rate_hz, keyp ? "signed" : "UNSIGNED (development)");
 
+	/* The black box, before the loop is pinned: its writer thread must not share the loop's CPU
+	 * or inherit SCHED_FIFO. */
+	static struct blackbox bb;
+	bool bb_open = false;
+	const char *bbp = bb_path ? bb_path : cfg.blackbox_path;
+	if (bbp && *bbp) {
+		char bberr[256];
+		uint64_t now0 = 0;
+		hal_clock_now(&board.clock, &now0);
+		struct blackbox_config bc = {.start_t_us = now0, .robot_id = robot.name, .firmware_id = "divebuddy"};
+		if (blackbox_open(&bb, bbp, &bc, bberr)) {
+			fprintf(stderr, "divebuddy-control: black box %s: %s (running without it)\n", bbp, bberr);
+		} else {
+			bb_open = true;
+			ctl.bb = &bb;
+			if (!quiet)
+				fprintf(stderr, "divebuddy-control: black box %s\n", blackbox_path(&bb));
+		}
+	} else if (!quiet) {
+		fprintf(stderr, "divebuddy-control: no black box ([blackbox] path or --blackbox)\n");
+	}
+
 	/* Real-time set-up, only where the clock is real: under the sim backend sleep_until is the
 	 * lockstep exchange, and the fake clock jumps; neither has a latency worth measuring, and
 	 * a never-sleeping loop must not run at SCHED_FIFO. */
@@ -336,6 +363,11 @@ int main(int argc, char **argv)
 	}
 	rt_loop_interval(&loop, NULL, NULL); /* fold the last interval into the run's totals */
 	control_stop(&ctl);
+	if (bb_open) {
+		ctl.bb = NULL;
+		if (blackbox_close(&bb))
+			fprintf(stderr, "divebuddy-control: black box: closing failed (records may be missing)\n");
+	}
 	if (stats_json) {
 		rc = write_stats_json(stats_json, cfg.backend, &loop, &rtr, rt_applies, cfg.rt_cpu, &ctl, &board);
 		if (rc) {

@@ -101,7 +101,8 @@ void usage(FILE *f)
 		"  [expect] depth_m depth_tolerance_m settle_s min_forward_m surface_depth_m\n"
 		"           max_depth_m min_walk_m mission min_frames\n"
 		"\n"
-		"Outputs in RUN_DIR: truth.csv (ground truth), events.log (faults, checks), with\n"
+		"Outputs in RUN_DIR: truth.csv (ground truth), events.log (faults, checks), oled.png,\n"
+		"blackbox.dbb (the control stack's black box, with --launch; divebuddy-blackbox reads it), with\n"
 		"--record or [camera] record: camera.avi and camera_truth.txt (per-frame ground truth).\n"
 		"Same scenario and seed give a bit-identical ground-truth log at any speed.\n"
 		"Exit status: 0 the run went as the scenario expects, 1 it did not (or a runtime\n"
@@ -516,6 +517,7 @@ int main(int argc, char **argv)
 	if (o.launch) {
 		std::string key = o.run_dir + "/signing.key";
 		unlink(key.c_str());
+		unlink((o.run_dir + "/blackbox.dbb").c_str()); /* the black box never overwrites: a fresh run */
 		char kerr[DB_MAV_ERR_LEN];
 		if (db_mav_key_create(key.c_str(), kerr)) {
 			std::fprintf(stderr, "divebuddy-sim: %s\n", kerr);
@@ -524,7 +526,8 @@ int main(int argc, char **argv)
 		if (!o.control_config_given && !sc.control_config.empty())
 			o.control_config = sc.control_config; /* the scenario's own, unless overridden */
 		control_pid = spawn({o.bindir + "/divebuddy-control", "--config", o.control_config, "--robot", o.robot,
-				     "--backend", "sim", "--sim-socket", o.socket, "--key", key, "--quiet"},
+				     "--backend", "sim", "--sim-socket", o.socket, "--key", key, "--quiet",
+				     "--blackbox", o.run_dir + "/blackbox.dbb"},
 				    err);
 		if (control_pid > 0 && want_vision)
 			vision_pid = spawn({o.bindir + "/divebuddy-vision", "--lockstep", o.socket, "--mission",

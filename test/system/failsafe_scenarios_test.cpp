@@ -44,6 +44,14 @@ TEST_P(FailsafeScenario, ActsWithinItsTimeBound)
 	EXPECT_NE(ev.find(" fault "), std::string::npos) << "the fault was never switched on:\n" << ev;
 	std::string png = dbtest::slurp(dir.file("oled.png"));
 	EXPECT_EQ(png.substr(1, 3), "PNG") << "the simulator saves the operator's OLED as the run left it";
+	// The control stack's black box holds the failsafe, the mode changes and the snapshots.
+	dbtest::Result bb = dbtest::run({dbtest::bin("divebuddy-blackbox"), dir.file("blackbox.dbb"), "--summary",
+					 "--csv", dir.file("bb.csv")});
+	EXPECT_EQ(bb.status, 0) << bb.out << bb.err;
+	if (GetParam().find("fault-sensors") == std::string::npos) {
+		EXPECT_NE(bb.out.find("FAILSAFE"), std::string::npos) << bb.out;
+	}
+	EXPECT_GT(dbtest::slurp(dir.file("bb.csv")).size(), 10000u) << "50 Hz snapshots for the whole run";
 	bool judged = r.out.find("check control says") != std::string::npos ||
 		      r.out.find("check surfaced within") != std::string::npos;
 	if (GetParam().find("fault-sensors") == std::string::npos) { // that one is a catalogue, disarmed
