@@ -41,7 +41,9 @@ TEST_P(FailsafeScenario, ActsWithinItsTimeBound)
 	EXPECT_EQ(r.status, 0) << GetParam() << "\n" << r.out << r.err;
 	EXPECT_EQ(r.out.find("FAILED"), std::string::npos) << r.out;
 	std::string ev = dbtest::slurp(dir.file("events.log"));
-	EXPECT_NE(ev.find(" fault "), std::string::npos) << "the fault was never switched on:\n" << ev;
+	if (dbtest::slurp(GetParam()).find("[faults]") != std::string::npos) {
+		EXPECT_NE(ev.find(" fault "), std::string::npos) << "the fault was never switched on:\n" << ev;
+	}
 	std::string png = dbtest::slurp(dir.file("oled.png"));
 	EXPECT_EQ(png.substr(1, 3), "PNG") << "the simulator saves the operator's OLED as the run left it";
 	// The control stack's black box holds the failsafe, the mode changes and the snapshots.
@@ -75,7 +77,8 @@ TEST(FailsafeScenarios, EveryFailsafeTheSimulatorCanCauseHasOne)
 {
 	std::vector<std::string> s = fault_scenarios();
 	for (const char *want : {"fault-vision-kill", "fault-link-cut", "fault-leak", "fault-drive-dead", "fault-imu",
-				 "fault-depth-sensor", "fault-battery", "fault-overheat", "fault-kill"}) {
+				 "fault-depth-sensor", "fault-battery", "fault-overheat", "fault-kill",
+				 "fault-depth-limit"}) {
 		bool found = false;
 		for (const std::string &f : s)
 			found |= f.find(std::string(want) + ".ini") != std::string::npos;
