@@ -141,7 +141,7 @@ static void set_mode(struct control *c, enum control_mode to, const char *reason
 	}
 	if (to == CONTROL_MODE_SURFACE)
 		c->depth_target_m = 0;
-	if (to != CONTROL_MODE_SWIM)
+	if (to != CONTROL_MODE_SWIM && to != CONTROL_MODE_WALK)
 		c->surge_cmd = 0;
 	char line[HAL_CONSOLE_LINE_MAX];
 	snprintf(line, sizeof line, "mode %s (%s)", mode_name(to), reason);
@@ -860,7 +860,7 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 		c->motion_us = now_us;
 		if (c->surge_cmd != 0)
 			start_swimming(c);
-		if (c->mode != CONTROL_MODE_SWIM)
+		if (c->mode != CONTROL_MODE_SWIM && c->mode != CONTROL_MODE_WALK)
 			c->surge_cmd = 0;
 		break;
 	}
@@ -892,7 +892,7 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 			c->motion_us = now_us;
 			if (c->surge_cmd != 0)
 				start_swimming(c);
-			if (c->mode != CONTROL_MODE_SWIM)
+			if (c->mode != CONTROL_MODE_SWIM && c->mode != CONTROL_MODE_WALK)
 				c->surge_cmd = 0;
 		}
 		break;

@@ -44,40 +44,48 @@ static bool older(uint64_t now_us, uint64_t then_us, double limit_s)
 	return now_us > then_us && (double)(now_us - then_us) > limit_s * 1e6;
 }
 
-/* The trigger of each failsafe, this tick (before its delay). */
-static void triggers(const struct failsafe *f, const struct failsafe_inputs *in, bool t[FS_COUNT],
-		     uint8_t *failed_legs)
+/* The trigger of each failsafe, this tick (before its delay), as bit 1 << id.  Every trigger
+ * is evaluated every tick. */
+static uint32_t triggers(const struct failsafe *f, const struct failsafe_inputs *in, uint8_t *failed_legs)
 {
 	const struct failsafe_config *k = &f->cfg;
 	const uint64_t now = in->now_us;
-	memset(t, 0, FS_COUNT * sizeof t[0]);
+	const bool armed = in->armed;
+	uint32_t t = 0;
+#define TRIG(id, cond) (t |= (uint32_t)(bool)(cond) << (id))
 	/* Vision: silence counts from its last heartbeat, or from arming if it never spoke while
 	 * the robot was armed (vision_heartbeat_us is then the arming time). */
-	t[FS_VISION_LOST] = in->armed && older(now, in->vision_heartbeat_us, k->vision_timeout_s);
-	t[FS_VISION_LOST_LONG] =
-		in->armed && older(now, in->vision_heartbeat_us, k->vision_timeout_s + k->vision_surface_s);
-	t[FS_GCS_LOST] = in->gcs_seen && older(now, in->gcs_heartbeat_us, k->gcs_timeout_s);
-	t[FS_PILOT_INPUT] = in->armed && in->motion_active && older(now, in->motion_cmd_us, k->command_timeout_s);
-	t[FS_LEAK] = in->leak;
+	TRIG(FS_VISION_LOST, armed && older(now, in->vision_heartbeat_us, k->vision_timeout_s));
+	TRIG(FS_VISION_LOST_LONG,
+	     armed && older(now, in->vision_heartbeat_us, k->vision_timeout_s + k->vision_surface_s));
+	TRIG(FS_GCS_LOST, in->gcs_seen && older(now, in->gcs_heartbeat_us, k->gcs_timeout_s));
+	TRIG(FS_PILOT_INPUT, armed && in->motion_active && older(now, in->motion_cmd_us, k->command_timeout_s));
+	TRIG(FS_LEAK, in->leak);
 	uint8_t failed = 0;
-	for (unsigned i = 0; i < DB_LEGS; i++)
-		if (in->armed && older(now, in->drive_ok_us[i], k->drive_timeout_s))
-			failed |= (uint8_t)(1u << i);
+	if (armed)
+		for (unsigned i = 0; i < DB_LEGS; i++)
+			if (older(now, in->drive_ok_us[i], k->drive_timeout_s))
+				failed |= (uint8_t)(1u << i);
 	*failed_legs = failed;
-	int nfailed = __builtin_popcount(failed | f->failed_legs);
-	t[FS_DRIVE] = nfailed > 0;
-	t[FS_DRIVES_LOST] = nfailed > k->max_failed_drives;
-	t[FS_IMU] = in->armed && !in->imu_ok && older(now, in->imu_ok_us, k->imu_timeout_s);
-	t[FS_DEPTH_SENSOR] = in->armed && !in->depth_ok && older(now, in->depth_ok_us, k->depth_timeout_s);
+	unsigned nfailed = failed | f->failed_legs; /* popcount of 8 bits, without libgcc's call */
+	nfailed = nfailed - ((nfailed >> 1) & 0x55u);
+	nfailed = (nfailed & 0x33u) + ((nfailed >> 2) & 0x33u);
+	nfailed = (nfailed + (nfailed >> 4)) & 0x0fu;
+	TRIG(FS_DRIVE, nfailed > 0);
+	TRIG(FS_DRIVES_LOST, (int)nfailed > k->max_failed_drives);
+	TRIG(FS_IMU, armed && !in->imu_ok && older(now, in->imu_ok_us, k->imu_timeout_s));
+	TRIG(FS_DEPTH_SENSOR, armed && !in->depth_ok && older(now, in->depth_ok_us, k->depth_timeout_s));
 	bool have_v = in->battery_v > 0;
-	t[FS_BATTERY_LOW] = in->armed && have_v && in->battery_v < k->battery_low_v;
-	t[FS_BATTERY_CRITICAL] = in->armed && have_v && in->battery_v < k->battery_critical_v;
-	t[FS_DEPTH_LIMIT] = in->armed && in->depth_ok && in->depth_m > k->depth_limit_m;
-	t[FS_TEMPERATURE] = in->armed && in->max_drive_temp_c > k->temp_limit_c;
-	t[FS_ATTITUDE] = in->armed && in->imu_ok &&
-			 (fabs(in->roll_rad) > k->attitude_limit_rad || fabs(in->pitch_rad) > k->attitude_limit_rad);
-	t[FS_OVERRUN] = in->armed && in->overrun_alarm;
-	t[FS_KILL] = in->kill;
+	TRIG(FS_BATTERY_LOW, armed && have_v && in->battery_v < k->battery_low_v);
+	TRIG(FS_BATTERY_CRITICAL, armed && have_v && in->battery_v < k->battery_critical_v);
+	TRIG(FS_DEPTH_LIMIT, armed && in->depth_ok && in->depth_m > k->depth_limit_m);
+	TRIG(FS_TEMPERATURE, armed && in->max_drive_temp_c > k->temp_limit_c);
+	TRIG(FS_ATTITUDE, armed && in->imu_ok &&
+				  (fabs(in->roll_rad) > k->attitude_limit_rad || fabs(in->pitch_rad) > k->attitude_limit_rad));
+	TRIG(FS_OVERRUN, armed && in->overrun_alarm);
+	TRIG(FS_KILL, in->kill);
+#undef TRIG
+	return t;
 }
 
 /* How long a trigger must hold before its failsafe is raised. */
@@ -93,14 +101,22 @@ static double delay_s(const struct failsafe_config *k, enum failsafe_id id)
 
 void failsafe_update(struct failsafe *f, const struct failsafe_inputs *in, struct failsafe_result *out)
 {
-	bool t[FS_COUNT];
 	uint8_t failed;
-	triggers(f, in, t, &failed);
+	const uint32_t t = triggers(f, in, &failed);
 	const uint64_t now = in->now_us;
 	const uint32_t before = f->raised;
-	for (unsigned id = 0; id < FS_COUNT; id++) {
+	/* An untriggered failsafe forgets when its trigger was true; one neither triggered nor
+	 * raised has nothing else to do, so only the others (few, normally none) take the full
+	 * evaluation below. */
+	if (!t)
+		memset(f->true_since_us, 0, sizeof f->true_since_us);
+	else
+		for (unsigned id = 0; id < FS_COUNT; id++)
+			f->true_since_us[id] &= -(uint64_t)((t >> id) & 1);
+	for (uint32_t todo = t | f->raised; todo; todo &= todo - 1) {
+		unsigned id = (unsigned)__builtin_ctz(todo);
 		uint32_t bit = 1u << id;
-		if (t[id]) {
+		if (t & bit) {
 			f->false_since_us[id] = 0;
 			if (!f->true_since_us[id])
 				f->true_since_us[id] = now ? now : 1;
@@ -109,8 +125,8 @@ void failsafe_update(struct failsafe *f, const struct failsafe_inputs *in, struc
 				continue;
 			f->raised |= bit;
 		} else {
-			f->true_since_us[id] = 0;
-			if (!(f->raised & bit) || failsafe_table[id].latched)
+			/* raised, trigger gone (true_since_us already cleared above) */
+			if (failsafe_table[id].latched)
 				continue;
 			if (!f->false_since_us[id])
 				f->false_since_us[id] = now ? now : 1;
@@ -129,22 +145,23 @@ void failsafe_update(struct failsafe *f, const struct failsafe_inputs *in, struc
 	out->newly_cleared = before & ~f->raised;
 	out->failed_legs = f->failed_legs;
 	out->action = FSA_NONE;
-	for (unsigned id = 0; id < FS_COUNT; id++)
-		if ((f->raised & (1u << id)) && failsafe_table[id].action > out->action)
+	for (uint32_t r = f->raised; r; r &= r - 1) {
+		unsigned id = (unsigned)__builtin_ctz(r);
+		if (failsafe_table[id].action > out->action)
 			out->action = failsafe_table[id].action;
+	}
 	if (f->raised & (1u << FS_TEMPERATURE))
 		f->temp_warned = true;
 }
 
 void failsafe_disarmed(struct failsafe *f, const struct failsafe_inputs *in)
 {
-	bool t[FS_COUNT];
 	uint8_t failed;
 	struct failsafe_inputs idle = *in;
 	idle.armed = false;
-	triggers(f, &idle, t, &failed);
+	const uint32_t t = triggers(f, &idle, &failed);
 	for (unsigned id = 0; id < FS_COUNT; id++)
-		if (!t[id]) {
+		if (!(t & (1u << id))) {
 			f->raised &= ~(1u << id);
 			f->true_since_us[id] = 0;
 		}

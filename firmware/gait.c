@@ -11,6 +11,8 @@
 
 enum source { SRC_ZERO, SRC_WATER, SRC_WALK };
 
+static void set_psi(struct gait *g, unsigned i, double psi);
+
 static double clamp(double v, double lo, double hi)
 {
 	return v > hi ? hi : v < lo ? lo : v;
@@ -21,16 +23,57 @@ static double slew(double cur, double target, double max_step)
 	return cur + clamp(target - cur, -max_step, max_step);
 }
 
-static double wrap_2pi(double a)
+/* fmin and fmax as glibc computes them on x86-64 (minsd/maxsd, the non-NaN operand otherwise),
+ * without the library call: the real-time path uses them several times per leg per tick. */
+static inline double min2(double a, double b)
 {
+	return a < b || b != b ? a : b;
+}
+
+static inline double max2(double a, double b)
+{
+	return a > b || b != b ? a : b;
+}
+
+/*
+ * The wraps below take the library call only far from the range the loop lives in: within it
+ * the results are x or x -+ 2 pi, which fmod/remainder compute exactly and so does the one
+ * subtraction (Sterbenz: the operands are within a factor 2), so the fast paths are bit-identical.
+ */
+static inline double wrap_2pi(double a)
+{
+	if (a >= 0 && a < 2 * M_PI)
+		return a;
+	if (a >= 2 * M_PI && a < 12.0) /* < 4 pi */
+		return a - 2 * M_PI;
+	if (a < 0 && a > -6.0) /* > -2 pi: fmod returns a */
+		return a + 2 * M_PI;
 	a = fmod(a, 2 * M_PI);
 	return a < 0 ? a + 2 * M_PI : a;
+}
+
+/* remainder(x, 2 pi): in [-pi, pi] (ties go to the even quotient 0, as remainder's). */
+static inline double rem_2pi(double x)
+{
+	if (x >= -M_PI && x <= M_PI)
+		return x;
+	if (x > M_PI && x < 9.0) /* < 3 pi: quotient 1 */
+		return x - 2 * M_PI;
+	if (x < -M_PI && x > -9.0)
+		return x + 2 * M_PI;
+	return remainder(x, 2 * M_PI);
+}
+
+/* floor(v) for v >= 0 (or NaN): truncation is floor there, and exact below 2^52. */
+static inline double floor_nonneg(double v)
+{
+	return v < 0x1p52 ? (double)(long long)v : floor(v);
 }
 
 /* target moved to the turn nearest ref: a leg never unwinds a turn to reach an angle. */
 static double nearest_turn(double target, double ref)
 {
-	return ref + remainder(target - ref, 2 * M_PI);
+	return ref + rem_2pi(target - ref);
 }
 
 /*
@@ -38,8 +81,8 @@ static double nearest_turn(double target, double ref)
  * can still stop at the target (the discrete form of sqrt(2 a |e|), and |e| / dt so the last step
  * lands on it), and changes by at most a dt per step.  A state faster than vmax (after a capture) brakes at abrake.
  */
-static void track2(double *x, double *v, double target, double vmax, double amax, double abrake,
-		   double dt)
+static inline void track2(double *x, double *v, double target, double vmax, double amax, double abrake,
+			  double dt)
 {
 	double e = target - *x, ae = fabs(e);
 	/*
@@ -48,11 +91,11 @@ static void track2(double *x, double *v, double target, double vmax, double amax
 	 * largest v that lands on the target, never past it.
 	 */
 	double adt = amax * dt;
-	double m = floor(0.5 * (sqrt(1 + 8 * ae / (adt * dt)) - 1));
-	double vd = fmin(vmax, ae / ((m + 1) * dt) + adt * m / 2);
+	double m = floor_nonneg(0.5 * (sqrt(1 + 8 * ae / (adt * dt)) - 1));
+	double vd = min2(vmax, ae / ((m + 1) * dt) + adt * m / 2);
 	if (e < 0)
 		vd = -vd;
-	double a = fabs(*v) > vmax ? fmax(amax, abrake) : amax;
+	double a = fabs(*v) > vmax ? max2(amax, abrake) : amax;
 	*v += clamp(vd - *v, -a * dt, a * dt);
 	*x += *v * dt;
 }
@@ -246,6 +289,9 @@ static void rebuild(struct gait *g)
 {
 	build_mix(g->mix_x, g->leg, 2); /* surge force, yaw moment */
 	build_mix(g->mix_z, g->leg, 3); /* heave force, roll and pitch moments */
+	g->mix_identity = true;
+	for (unsigned i = 0; i < DB_LEGS; i++)
+		g->mix_identity = g->mix_identity && g->leg[i].enabled;
 	for (unsigned s = 0; s < 2; s++) {
 		unsigned n = 0;
 		for (unsigned i = 0; i < DB_LEGS; i++)
@@ -374,6 +420,9 @@ int gait_init(struct gait *g, const struct gait_config *cfg, const double start_
 	g->frequency_hz = cfg->swim.frequency_hz;
 	g->sweep_rad[0] = g->sweep_rad[1] = cfg->walk_sweep_rad;
 	for (unsigned i = 0; i < DB_LEGS; i++) {
+		g->side[i] = db_leg_side(i);
+		g->fb[i] = fore_aft(i);
+		set_psi(g, i, cfg->swim.phase_rad[i]);
 		g->leg[i].enabled = true;
 		g->leg[i].phase_rad = wrap_2pi(cfg->swim.phase_rad[i]);
 		g->leg[i].omega_rad_s = 2 * M_PI * g->frequency_hz;
@@ -458,6 +507,40 @@ static bool step_zero(struct gait *g, double dt)
 	return done;
 }
 
+static void set_psi(struct gait *g, unsigned i, double psi)
+{
+	g->psi_rad[i] = psi;
+	g->psi_cos[i] = cos(psi);
+	g->psi_sin[i] = sin(psi);
+}
+
+/*
+ * cos and sin of leg i's phase phi_i from those of the master phase phi: phi_i stays within a
+ * small d of phi + psi_i (the phase loop pulls it there), so it is the rotation of phi by the
+ * cached psi_i and then by d, whose cos and sin are short series (|d| <= PHASE_SERIES_MAX: first
+ * dropped terms below 2e-17).  Far from it (a new gait's phases) the library computes them.
+ */
+#define PHASE_SERIES_MAX 0.03
+static void leg_cos_sin(struct gait *g, unsigned i, double psi, double phi, double cphi, double sphi,
+			double phi_i, double *c, double *s)
+{
+	if (psi != g->psi_rad[i])
+		set_psi(g, i, psi);
+	double d = rem_2pi(phi_i - phi - psi);
+	if (!(fabs(d) <= PHASE_SERIES_MAX)) {
+		*c = cos(phi_i);
+		*s = sin(phi_i);
+		return;
+	}
+	double d2 = d * d;
+	double cd = 1 - d2 * (0.5 - d2 * (1.0 / 24 - d2 * (1.0 / 720)));
+	double sd = d * (1 - d2 * (1.0 / 6 - d2 * (1.0 / 120 - d2 * (1.0 / 5040))));
+	double cp = cphi * g->psi_cos[i] - sphi * g->psi_sin[i];
+	double sp = sphi * g->psi_cos[i] + cphi * g->psi_sin[i];
+	*c = cp * cd - sp * sd;
+	*s = sp * cd + cp * sd;
+}
+
 static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 {
 	const struct gait_config *c = &g->cfg;
@@ -467,21 +550,26 @@ static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 	g->frequency_hz = slew(g->frequency_hz, f_target, c->frequency_rate_hz_s * dt);
 	double w = 2 * M_PI * g->frequency_hz;
 	g->phase_rad = wrap_2pi(g->phase_rad + w * dt);
+	const double phi = g->phase_rad, cphi = cos(phi), sphi = sin(phi);
 
 	/* The mixer: a thrust vector per leg, then the redistribution of the disabled legs' share. */
 	double tx[DB_LEGS], tz[DB_LEGS];
-	for (unsigned i = 0; i < DB_LEGS; i++) {
-		double side = db_leg_side(i), fb = fore_aft(i);
-		if (g->kind == GAIT_SURFACE) {
-			tx[i] = cmd->surge + c->yaw_gain * cmd->yaw * side;
+	const double yaw = c->yaw_gain * cmd->yaw;
+	if (g->kind == GAIT_SURFACE) {
+		for (unsigned i = 0; i < DB_LEGS; i++) {
+			tx[i] = cmd->surge + yaw * g->side[i];
 			tz[i] = 0;
-		} else if (o) {
-			double scale = g->kind == GAIT_HOVER ? o->surge_scale : 1.0;
-			tx[i] = cmd->surge * scale - fb * o->bias + c->yaw_gain * cmd->yaw * side;
-			tz[i] = cmd->heave + c->pitch_gain * cmd->pitch * fb + c->roll_gain * cmd->roll * side;
-		} else {
-			tx[i] = tz[i] = 0;
 		}
+	} else if (o) {
+		const double surge = cmd->surge * (g->kind == GAIT_HOVER ? o->surge_scale : 1.0);
+		const double pitch = c->pitch_gain * cmd->pitch, roll = c->roll_gain * cmd->roll;
+		for (unsigned i = 0; i < DB_LEGS; i++) {
+			tx[i] = surge - g->fb[i] * o->bias + yaw * g->side[i];
+			tz[i] = cmd->heave + pitch * g->fb[i] + roll * g->side[i];
+		}
+	} else {
+		for (unsigned i = 0; i < DB_LEGS; i++)
+			tx[i] = tz[i] = 0;
 	}
 	bool done = fabs(g->frequency_hz - f_target) < 1e-9;
 	for (unsigned i = 0; i < DB_LEGS; i++) {
@@ -489,9 +577,14 @@ static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 		if (!l->enabled)
 			continue;
 		double x = 0, z = 0;
-		for (unsigned j = 0; j < DB_LEGS; j++) {
-			x += g->mix_x[i][j] * tx[j];
-			z += g->mix_z[i][j] * tz[j];
+		if (g->mix_identity) { /* the sum below with one 1 and zeros: 0 + t keeps its +0 */
+			x += tx[i];
+			z += tz[i];
+		} else {
+			for (unsigned j = 0; j < DB_LEGS; j++) {
+				x += g->mix_x[i][j] * tx[j];
+				z += g->mix_z[i][j] * tz[j];
+			}
 		}
 		double amp_t, off_t;
 		if (!o) {
@@ -499,18 +592,20 @@ static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 			off_t = c->rest_angle_rad[i];
 		} else if (g->kind == GAIT_SURFACE) {
 			off_t = atan2(o->keel, x); /* in (0, pi): below the horizontal */
-			amp_t = fmin(o->amplitude_max_rad * fmin(1, fabs(x)),
-				     fmin(off_t - o->margin_rad, M_PI - o->margin_rad - off_t));
-			amp_t = fmax(0, amp_t);
+			amp_t = min2(o->amplitude_max_rad * min2(1, fabs(x)),
+				     min2(off_t - o->margin_rad, M_PI - o->margin_rad - off_t));
+			amp_t = max2(0, amp_t);
 		} else {
+			/* hypot and atan2 stay: the trackers and the amplitude's clamp at 0 amplify even a
+			 * 1-ulp change of their targets into visible trajectory differences */
 			double mag = hypot(x, z);
-			amp_t = o->amplitude_max_rad * fmin(1, mag);
+			amp_t = o->amplitude_max_rad * min2(1, mag);
 			/* No direction to point at: keep the current offset. */
 			off_t = mag > 1e-6 ? atan2(z, x) : l->off_rad;
 		}
 		off_t = nearest_turn(off_t, l->off_rad);
 
-		double err = remainder(g->phase_rad + ph->phase_rad[i] - l->phase_rad, 2 * M_PI);
+		double err = rem_2pi(g->phase_rad + ph->phase_rad[i] - l->phase_rad);
 		double want = clamp(c->phase_gain_1_s * err, -c->phase_rate_rad_s, c->phase_rate_rad_s);
 		l->phase_corr_rad_s = slew(l->phase_corr_rad_s, want, c->phase_gain_1_s * c->phase_rate_rad_s * dt);
 		l->omega_rad_s = w + l->phase_corr_rad_s;
@@ -523,7 +618,8 @@ static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 		}
 		track2(&l->off_rad, &l->off_rate_rad_s, off_t, c->offset_rate_rad_s, c->offset_accel_rad_s2,
 		       c->brake_accel_rad_s2, dt);
-		double cs = cos(l->phase_rad), sn = sin(l->phase_rad);
+		double cs, sn;
+		leg_cos_sin(g, i, ph->phase_rad[i], phi, cphi, sphi, l->phase_rad, &cs, &sn);
 		g->last[i].angle_rad = l->amp_rad * cs + l->off_rad;
 		g->last[i].velocity_rad_s = -l->amp_rad * l->omega_rad_s * sn + l->amp_rate_rad_s * cs +
 					    l->off_rate_rad_s;

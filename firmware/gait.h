@@ -168,6 +168,9 @@ struct gait {
 	double sweep_rad[2], sweep_rate_rad_s[2]; /* [0] left, [1] right */
 	double mix_x[DB_LEGS][DB_LEGS], mix_z[DB_LEGS][DB_LEGS]; /* thrust redistribution */
 	double side_comp[2];              /* walk: sweep factor of a side that lost legs */
+	bool mix_identity;                /* all legs enabled: mix_x and mix_z are the identity */
+	double side[DB_LEGS], fb[DB_LEGS]; /* db_leg_side and fore-aft (+1 front, 0, -1 hind) */
+	double psi_rad[DB_LEGS], psi_cos[DB_LEGS], psi_sin[DB_LEGS]; /* cos/sin of the phases psi_i */
 	struct gait_leg leg[DB_LEGS];
 	struct leg_target last[DB_LEGS];  /* the previous tick's output */
 };

@@ -4,6 +4,14 @@
 #include <stddef.h>
 #include <strings.h>
 
+#include "db_mav.h"
+
+/* The numbers are protocol: the dialect's DIVEBUDDY_MODE says them to every other program. */
+#define SAME(m) ((int)CONTROL_MODE_##m == (int)DIVEBUDDY_MODE_##m)
+_Static_assert(SAME(BOOT) && SAME(DISARMED) && SAME(IDLE) && SAME(SWIM) && SAME(HOVER) && SAME(SURFACE) && SAME(WALK) && SAME(FAULT),
+	       "modes.h and common/mav/divebuddy.xml DIVEBUDDY_MODE disagree");
+#undef SAME
+
 static const char *const names[CONTROL_MODE_COUNT] = {
 	"BOOT", "DISARMED", "IDLE", "SWIM", "HOVER", "SURFACE", "WALK", "FAULT",
 };

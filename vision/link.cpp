@@ -62,6 +62,7 @@ void Link::on_message(void *user, const mavlink_message_t *msg)
 	case MAVLINK_MSG_ID_HEARTBEAT:
 		r.heard = true;
 		r.armed = mavlink_msg_heartbeat_get_base_mode(msg) & MAV_MODE_FLAG_SAFETY_ARMED;
+		r.mode = (int)mavlink_msg_heartbeat_get_custom_mode(msg);
 		break;
 	case MAVLINK_MSG_ID_VFR_HUD:
 		r.have_depth = true;
@@ -117,6 +118,15 @@ bool Link::send_arm(bool arm)
 	mavlink_msg_command_long_pack_status(mav_.sysid, mav_.compid, db_mav_tx(&mav_), &msg, DB_MAV_SYSID,
 					     DB_MAV_COMPID_CONTROL, MAV_CMD_COMPONENT_ARM_DISARM, 0,
 					     arm ? 1.0f : 0.0f, 0, 0, 0, 0, 0, 0);
+	return send(msg);
+}
+
+bool Link::send_mode(int mode)
+{
+	mavlink_message_t msg;
+	mavlink_msg_command_long_pack_status(mav_.sysid, mav_.compid, db_mav_tx(&mav_), &msg, DB_MAV_SYSID,
+					     DB_MAV_COMPID_CONTROL, MAV_CMD_DO_SET_MODE, 0,
+					     (float)MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, (float)mode, 0, 0, 0, 0, 0);
 	return send(msg);
 }
 

@@ -33,6 +33,8 @@ public:
 	// Sends; each is one datagram.  Returns false if it could not be sent.
 	bool send_heartbeat();
 	bool send_arm(bool arm);
+	// COMMAND_LONG DO_SET_MODE with the custom mode (DIVEBUDDY_MODE).
+	bool send_mode(int mode);
 	bool send_depth_target(double depth_m, uint64_t now_us);
 	bool send_surge(double surge);
 	// DIVEBUDDY_OPERATOR_TEXT to the control stack (kind: DIVEBUDDY_OPERATOR_KIND); text is cut at

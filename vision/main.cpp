@@ -87,6 +87,8 @@ void act(Link &link, MissionRunner &runner, uint64_t t_us, uint64_t &next_heartb
 	}
 	if (out.send_arm)
 		link.send_arm(out.arm_value);
+	if (out.send_mode >= 0)
+		link.send_mode(out.send_mode);
 	if (out.send_say)
 		link.send_operator_text(out.say_kind, out.say_text);
 	if (!runner.finished()) {

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "db_mav.h"
+
 namespace db::vision {
 
 namespace {
@@ -27,6 +29,7 @@ const Syntax kSyntax[] = {
 	{"surface", StepKind::Surface, 2, "surface MAX_DEPTH_M TIMEOUT_S", {0, 1}, {10, 3600}},
 	{"disarm", StepKind::Disarm, 0, "disarm", {}, {}},
 	{"say", StepKind::Say, 0, "say info|token|program|prompt|clear TEXT...", {}, {}},
+	{"mode", StepKind::Mode, 0, "mode idle|swim|hover|surface|walk", {}, {}},
 };
 
 struct SayWord {
@@ -104,10 +107,31 @@ bool mission_load(const std::string &path, std::vector<MissionStep> &out, std::s
 				syn = &s;
 		auto where = path + ":" + std::to_string(n) + ": ";
 		if (!syn) {
-			err = where + "unknown step '" + word + "' (known: arm, depth, forward, wait, surface, disarm, say)";
+			err = where + "unknown step '" + word + "' (known: arm, depth, forward, wait, surface, disarm, say, mode)";
 			return false;
 		}
 		MissionStep st{syn->kind, {0, 0, 0, 0}, n, body, SayKind::Info, {}};
+		if (syn->kind == StepKind::Mode) {
+			static const struct {
+				const char *name;
+				int mode;
+			} modes[] = {{"idle", DIVEBUDDY_MODE_IDLE}, {"swim", DIVEBUDDY_MODE_SWIM},
+				     {"hover", DIVEBUDDY_MODE_HOVER}, {"surface", DIVEBUDDY_MODE_SURFACE},
+				     {"walk", DIVEBUDDY_MODE_WALK}};
+			std::string name, extra;
+			ss >> name;
+			st.arg[0] = -1;
+			for (const auto &m : modes)
+				if (name == m.name)
+					st.arg[0] = m.mode;
+			if (st.arg[0] < 0 || (ss >> extra)) {
+				err = where + (name.empty() ? std::string("mode needs a name") : "'" + name + (st.arg[0] < 0 ? "' is not a mode" : "' takes nothing after it")) +
+				      " (expected: " + syn->usage + ")";
+				return false;
+			}
+			out.push_back(st);
+			continue;
+		}
 		if (syn->kind == StepKind::Say) {
 			if (!parse_say(ss, st, where, err))
 				return false;
@@ -189,6 +213,7 @@ void MissionRunner::step(double t_s, RobotView &robot, MissionOutput &out)
 	out = hold_;
 	out.send_arm = false;
 	out.send_say = false;
+	out.send_mode = -1;
 	if (finished_)
 		return;
 	const MissionStep &s = steps_[index_];
@@ -241,6 +266,21 @@ void MissionRunner::step(double t_s, RobotView &robot, MissionOutput &out)
 	case StepKind::Wait:
 		if (elapsed >= s.arg[0])
 			next(t_s);
+		break;
+	case StepKind::Mode:
+		if (robot.heard && robot.mode == (int)s.arg[0]) {
+			next(t_s);
+			break;
+		}
+		if (elapsed > kArmTimeoutS) {
+			fail("the robot did not enter mode " + std::to_string((int)s.arg[0]) + " within 10 s (it is in " +
+			     std::to_string(robot.mode) + ")");
+			break;
+		}
+		if (t_s - last_request_s_ >= kArmRetryS) {
+			out.send_mode = (int)s.arg[0];
+			last_request_s_ = t_s;
+		}
 		break;
 	case StepKind::Say: // fire and forget: the control stack does not acknowledge operator text
 		out.send_say = true;

@@ -10,6 +10,8 @@
 //   wait SECONDS                          hold what was last commanded
 //   surface MAX_DEPTH_M TIMEOUT_S         depth target 0; done when shallower than MAX_DEPTH_M
 //   disarm                                disarm (legs off)
+//   mode NAME                             ask for a mode (idle, swim, hover, surface, walk; retried
+//                                         until the heartbeat shows it, 10 s at most)
 //   say KIND TEXT...                      show TEXT to the operator (console, OLED, STATUSTEXT)
 //
 // say sends one DIVEBUDDY_OPERATOR_TEXT and goes on at once.  KIND is one of
@@ -30,7 +32,7 @@
 
 namespace db::vision {
 
-enum class StepKind { Arm, Depth, Forward, Wait, Surface, Disarm, Say };
+enum class StepKind { Arm, Depth, Forward, Wait, Surface, Disarm, Say, Mode };
 
 // say: the kinds, with the values of DIVEBUDDY_OPERATOR_KIND.
 enum class SayKind : uint8_t { Info = 0, Token = 1, Program = 2, Prompt = 3, Clear = 4 };
@@ -55,6 +57,7 @@ struct RobotView {
 	bool have_depth = false;
 	double depth_m = 0;
 	int arm_ack = -1;        // last COMMAND_ACK result for ARM_DISARM, -1 none since the request
+	int mode = -1;           // the control stack's mode (HEARTBEAT custom_mode, DIVEBUDDY_MODE)
 };
 
 // What the runner wants sent this step.
@@ -63,6 +66,7 @@ struct MissionOutput {
 	bool arm_value = false;
 	double depth_target_m = 0;
 	double surge = 0;
+	int send_mode = -1;      // a DO_SET_MODE to this DIVEBUDDY_MODE this step (-1: none)
 	bool send_say = false;   // a DIVEBUDDY_OPERATOR_TEXT this step (Link::send_operator_text)
 	SayKind say_kind = SayKind::Info;
 	std::string say_text;

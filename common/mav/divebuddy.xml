@@ -6,6 +6,17 @@
   <version>3</version>
   <dialect>0</dialect>
   <enums>
+    <enum name="DIVEBUDDY_MODE">
+      <description>The control stack's modes: HEARTBEAT custom_mode, and what DO_SET_MODE (param2) and SET_MODE ask for (docs/control.md).</description>
+      <entry value="0" name="DIVEBUDDY_MODE_BOOT"><description>Waiting for the sensors; drives off.</description></entry>
+      <entry value="1" name="DIVEBUDDY_MODE_DISARMED"><description>Drives off; the robot floats.</description></entry>
+      <entry value="2" name="DIVEBUDDY_MODE_IDLE"><description>Armed, legs zeroed and held at rest.</description></entry>
+      <entry value="3" name="DIVEBUDDY_MODE_SWIM"><description>Swim gait under depth and attitude hold.</description></entry>
+      <entry value="4" name="DIVEBUDDY_MODE_HOVER"><description>Station keeping.</description></entry>
+      <entry value="5" name="DIVEBUDDY_MODE_SURFACE"><description>Swim to the surface and stay there.</description></entry>
+      <entry value="6" name="DIVEBUDDY_MODE_WALK"><description>Walk on land or the seabed.</description></entry>
+      <entry value="7" name="DIVEBUDDY_MODE_FAULT"><description>Latched stop; DISARM to leave it.</description></entry>
+    </enum>
     <enum name="DIVEBUDDY_OPERATOR_KIND">
       <description>What an operator line is, so the console and OLED can place it.</description>
       <entry value="0" name="DIVEBUDDY_OPERATOR_INFO"><description>A plain event line.</description></entry>

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sys/stat.h>
 #include <cctype>
+#include <cmath>
 #include <sstream>
 #include <thread>
 #include <unistd.h>
@@ -334,6 +335,22 @@ TEST(SimScenarios, BadScenarioLinesNameFileLineAndWhatIsValid)
 		EXPECT_NE(r.err.find(c.want), std::string::npos) << "for:\n" << c.body << "expected '" << c.want
 								 << "' in:\n" << r.err;
 	}
+}
+
+TEST(SimScenarios, BeachWalkCoversGroundOnItsLegs)
+{
+	TempDir dir;
+	dbtest::Result r = sim("config/scenarios/beach-walk.ini", dir);
+	ASSERT_EQ(r.status, 0) << r.out << r.err;
+	EXPECT_NE(r.out.find("mode WALK (command)"), std::string::npos) << "the mission's 'mode walk' step:\n" << r.out;
+	long walked_cm = -1;
+	size_t at = r.out.find("walked ");
+	if (at != std::string::npos)
+		walked_cm = std::lround(std::stod(r.out.substr(at + 7)) * 100);
+	EXPECT_GE(walked_cm, 100) << "the walking gait must carry the robot up the beach:\n" << r.out;
+	std::vector<double> z = column(dbtest::slurp(dir.file("truth.csv")), "z_m");
+	ASSERT_FALSE(z.empty());
+	EXPECT_GT(z.back(), 0.2) << "still on dry land, higher up the slope";
 }
 
 } // namespace
