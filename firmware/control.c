@@ -774,6 +774,17 @@ static void start_swimming(struct control *c)
 		set_mode(c, CONTROL_MODE_SWIM, "motion command");
 }
 
+/* A forward effort from any command: obeyed in SWIM and WALK (IDLE starts the swim first). */
+static void set_surge(struct control *c, double surge, uint64_t now_us)
+{
+	c->surge_cmd = clamp(surge, -1, 1);
+	c->motion_us = now_us;
+	if (c->surge_cmd != 0)
+		start_swimming(c);
+	if (c->mode != CONTROL_MODE_SWIM && c->mode != CONTROL_MODE_WALK)
+		c->surge_cmd = 0;
+}
+
 void control_handle_message(struct control *c, const mavlink_message_t *msg, uint64_t now_us)
 {
 	char line[HAL_CONSOLE_LINE_MAX];
@@ -855,13 +866,8 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 		mavlink_msg_manual_control_decode(msg, &mc);
 		if (mc.target != 0 && mc.target != c->mav.sysid)
 			break;
-		c->surge_cmd = clamp(mc.x / 1000.0, -1, 1);
 		c->yaw_rate_cmd = clamp(mc.r / 1000.0, -1, 1) * c->cfg->yaw_rate_max_rad_s;
-		c->motion_us = now_us;
-		if (c->surge_cmd != 0)
-			start_swimming(c);
-		if (c->mode != CONTROL_MODE_SWIM && c->mode != CONTROL_MODE_WALK)
-			c->surge_cmd = 0;
+		set_surge(c, mc.x / 1000.0, now_us);
 		break;
 	}
 	case MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: {
@@ -887,13 +893,7 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 			c->motion_us = now_us;
 		}
 		if (!(at.type_mask & ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE) && isfinite(at.thrust)) {
-			/* thrust is the forward effort here (a swimmer has no throttle). */
-			c->surge_cmd = clamp(at.thrust, -1, 1);
-			c->motion_us = now_us;
-			if (c->surge_cmd != 0)
-				start_swimming(c);
-			if (c->mode != CONTROL_MODE_SWIM && c->mode != CONTROL_MODE_WALK)
-				c->surge_cmd = 0;
+			set_surge(c, at.thrust, now_us); /* thrust is the forward effort (a swimmer has no throttle) */
 		}
 		break;
 	}
