@@ -312,7 +312,7 @@ TEST(RtSetup, AsRootTheLoopRunsUnderSchedFifoPinnedWithLockedMemory)
 		&r));
 	if (r.report.scheduler == RT_NO_PRIVILEGE)
 		GTEST_SKIP() << "root without CAP_SYS_NICE here: " << r.msg;
-	EXPECT_EQ(r.rc, kAsan || r.report.pm_qos == RT_UNSUPPORTED ? -EPERM : 0) << r.msg;
+	EXPECT_EQ(r.rc, r.report.pm_qos == RT_UNSUPPORTED ? -EPERM : 0) << r.msg; // under ASan lock_memory is off here, so nothing is refused
 	EXPECT_EQ(r.policy_after, SCHED_FIFO);
 	EXPECT_EQ(r.report.priority, 10);
 	EXPECT_EQ(r.only_cpu, 0);
