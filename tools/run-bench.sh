@@ -23,7 +23,12 @@ import json, sys
 names = {"BM_PhysicsStep": "sim.physics_step_us", "BM_ControlTick": "control.tick_us",
          "BM_MavParseSignedHeartbeat": "link.signed_heartbeat_roundtrip_us",
          "BM_Render720x480": "sim.render_720x480_us", "BM_Render1024x768": "sim.render_1024x768_us",
-         "BM_Render720x480Turning": "sim.render_720x480_turning_us"}
+         "BM_Render720x480Turning": "sim.render_720x480_turning_us",
+         "BM_GaitLegsTickSwim": "control.gait_legs_swim_us", "BM_GaitLegsTickWalk": "control.gait_legs_walk_us",
+         "BM_BlackboxLogSnapshot": "control.blackbox_log_snapshot_us",
+         "BM_BlackboxLogRawSnapshot": "control.blackbox_log_raw_us",
+         "BM_BlackboxLogMode": "control.blackbox_log_mode_us",
+         "BM_BlackboxLogRingFull": "control.blackbox_log_ring_full_us"}
 for r in json.load(open(sys.argv[1]))["benchmarks"]:
     if r.get("error_occurred"):
         sys.exit("bench %s: %s" % (r["name"], r.get("error_message")))
