@@ -38,6 +38,8 @@ const KindInfo kinds[kFaultKinds] = {
 	{FaultKind::LinkCut, "link_cut", false, false, 0},
 	{FaultKind::VisionKill, "vision_kill", false, false, 0},
 	{FaultKind::KillSwitch, "kill_switch", false, false, 0},
+	{FaultKind::Capsize, "capsize", false, true, 20},
+	{FaultKind::ControlStall, "control_stall", false, true, 5},
 };
 
 const KindInfo &info(FaultKind k) { return kinds[static_cast<unsigned>(k)]; }
@@ -186,6 +188,14 @@ bool fault_parse(const std::string &text, Fault &out, std::string &why)
 				      num(kMaxSagOhm);
 				return false;
 			}
+			if (k == FaultKind::Capsize && !(std::fabs(f.value) <= 1000)) {
+				why = "capsize value=" + val + ": expected a roll torque in N*m within +/-1000";
+				return false;
+			}
+			if (k == FaultKind::ControlStall && !(f.value >= 2 && f.value <= 1000 && f.value == std::floor(f.value))) {
+				why = "control_stall value=" + val + ": expected whole ms in [2, 1000] between exchanges";
+				return false;
+			}
 			if (k == FaultKind::EncoderGlitch && std::fabs(f.value) > kMaxGlitchRad) {
 				why = "encoder_glitch value=" + val + ": expected an offset in rad within +/-" + num(kMaxGlitchRad);
 				return false;
@@ -296,15 +306,19 @@ void FaultSchedule::apply(uint64_t t_us, Physics &p, Sensors &s)
 	}
 	for (unsigned k = 0; k < kFaultKinds; k++) {
 		const FaultKind kind = static_cast<FaultKind>(k);
-		if (kind == FaultKind::LinkCut || kind == FaultKind::VisionKill)
+		if (kind == FaultKind::LinkCut || kind == FaultKind::VisionKill || kind == FaultKind::ControlStall)
 			continue;
 		for (unsigned t = 0; t <= DB_LEGS; t++)
 			if (want_on[k][t] != target_on_[k][t] || want_value[k][t] != target_value_[k][t]) {
 				target_on_[k][t] = want_on[k][t];
 				target_value_[k][t] = want_value[k][t];
-				if (!is_drive(kind))
+				if (kind == FaultKind::Capsize) {
+					const double tq[3] = {want_on[k][t] ? want_value[k][t] : 0, 0, 0};
+					p.set_external_torque(tq);
+				} else if (!is_drive(kind)) {
 					s.set_fault(kind, want_on[k][t], t < DB_LEGS ? static_cast<int>(t) : -1,
 						    want_value[k][t]);
+				}
 			}
 	}
 	for (unsigned leg = 0; leg < DB_LEGS; leg++) {
@@ -325,6 +339,14 @@ void FaultSchedule::apply(uint64_t t_us, Physics &p, Sensors &s)
 			s.set_fault(FaultKind::DriveDead, d == DriveFault::Dead, static_cast<int>(leg), 0);
 		}
 	}
+}
+
+unsigned FaultSchedule::control_stall_ms(uint64_t t_us) const
+{
+	for (const Fault &f : faults_)
+		if (f.kind == FaultKind::ControlStall && active(f, t_us))
+			return f.value >= 1 ? (unsigned)std::lround(f.value) : 1;
+	return 0;
 }
 
 bool FaultSchedule::link_cut(uint64_t t_us) const

@@ -29,6 +29,9 @@
 //   link_cut                 the vision <-> control link passes nothing while on
 //   vision_kill              the vision process is killed at t (instantaneous: no for=)
 //   kill_switch              the magnetic kill switch is pulled: its line reads 1 while on
+//   capsize                  value N*m about the body's x axis rolls the robot over while on [20]
+//   control_stall            the control computer stalls: each exchange with it is value ms
+//                            late (the physics runs on with its last commands) [5]
 #ifndef DB_SIM_FAULTS_H
 #define DB_SIM_FAULTS_H
 
@@ -57,8 +60,10 @@ enum class FaultKind {
 	LinkCut,
 	VisionKill,
 	KillSwitch,
+	Capsize,
+	ControlStall,
 };
-constexpr unsigned kFaultKinds = 14;
+constexpr unsigned kFaultKinds = 16;
 
 struct Fault {
 	double t_s = 0;
@@ -92,6 +97,8 @@ public:
 	void apply(uint64_t t_us, Physics &p, Sensors &s);
 	// Whether the vision <-> control link is cut at t (a pure function of the schedule).
 	bool link_cut(uint64_t t_us) const;
+	// While a control_stall is on: the exchange period with the control stack, ms (0: none).
+	unsigned control_stall_ms(uint64_t t_us) const;
 	// True once per vision_kill line, on the first call at or after its time.
 	bool vision_kill_due(uint64_t t_us);
 	// Transitions since the last call, in order, e.g. "12.500 s fault imu_frozen on",

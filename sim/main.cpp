@@ -96,7 +96,7 @@ void usage(FILE *f)
 		"  [faults] fault = t KIND [leg=FL..HR] [for=S] [value=V] (repeated); KIND is one of\n"
 		"          drive_dead drive_stuck drive_overheat encoder_glitch imu_frozen imu_nan\n"
 		"          imu_garbage pressure_stuck pressure_out_of_range leak battery_sag link_cut\n"
-		"          vision_kill\n"
+		"          vision_kill kill_switch capsize control_stall\n"
 		"  [log] truth_rate_hz   [run] end_grace_s\n"
 		"  [expect] depth_m depth_tolerance_m settle_s min_forward_m surface_depth_m\n"
 		"           max_depth_m min_walk_m mission min_frames\n"
@@ -663,44 +663,49 @@ int main(int argc, char **argv)
 		}
 
 		// 3. The control stack: sensors at t, its outputs back.
-		sim_wire_step step{};
-		step.time_us = t_us;
-		bool enabled[DB_LEGS];
-		for (unsigned i = 0; i < DB_LEGS; i++)
-			enabled[i] = legs[i].enabled;
-		sensors.fill(step, enabled);
-		ActResult act;
-		if (!ls.control_exchange(step, act, err)) {
-			std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
-			exit_code = o.launch ? 1 : 0; // without --launch a client leaving ends the run
-			timed_out = false;
-			break;
-		}
-		if (act.act.display_dirty) {
-			std::memcpy(oled_fb, act.act.fb, sizeof oled_fb);
-			oled_frames++;
-			// With a recording, the OLED too: a PNG per new frame, at most one per second.
-			if ((o.record || sc.record) && (oled_saved_us == UINT64_MAX || t_us - oled_saved_us >= 1000000)) {
-				char name[64];
-				std::snprintf(name, sizeof name, "/oled-%08.3f.png", t_us * 1e-6);
-				std::string e;
-				if (oled_save_png(oled_fb, o.run_dir + name, e))
-					oled_saved_us = t_us;
+		//    A control_stall fault makes the control computer late: it is exchanged with only
+		//    every N ms (its loop sees the missed periods), the drives keep its last commands.
+		const unsigned stall_ms = faults.control_stall_ms(t_us);
+		if (!stall_ms || (t_us / 1000) % stall_ms == 0) {
+			sim_wire_step step{};
+			step.time_us = t_us;
+			bool enabled[DB_LEGS];
+			for (unsigned i = 0; i < DB_LEGS; i++)
+				enabled[i] = legs[i].enabled;
+			sensors.fill(step, enabled);
+			ActResult act;
+			if (!ls.control_exchange(step, act, err)) {
+				std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
+				exit_code = o.launch ? 1 : 0; // without --launch a client leaving ends the run
+				timed_out = false;
+				break;
 			}
-		}
-		for (const auto &line : act.console)
-			for (size_t k = 0; k < sc.expect.console.size(); k++)
-				if (console_seen_s[k] < 0 && line.find(sc.expect.console[k].text) != std::string::npos)
-					console_seen_s[k] = t_us * 1e-6;
-		for (const auto &line : act.console)
-			std::printf("[control] %7.2f s  %s\n", t_us * 1e-6, line.c_str());
-		for (unsigned i = 0; i < DB_LEGS; i++) {
-			legs[i].enabled = act.act.motor_enable[i];
-			legs[i].angle_rad = act.act.motor[i].angle_rad;
-			legs[i].velocity_ff_rad_s = act.act.motor[i].velocity_ff_rad_s;
-			legs[i].torque_limit_n_m = act.act.motor[i].torque_limit_n_m;
-		}
+			if (act.act.display_dirty) {
+				std::memcpy(oled_fb, act.act.fb, sizeof oled_fb);
+				oled_frames++;
+				// With a recording, the OLED too: a PNG per new frame, at most one per second.
+				if ((o.record || sc.record) && (oled_saved_us == UINT64_MAX || t_us - oled_saved_us >= 1000000)) {
+					char name[64];
+					std::snprintf(name, sizeof name, "/oled-%08.3f.png", t_us * 1e-6);
+					std::string e;
+					if (oled_save_png(oled_fb, o.run_dir + name, e))
+						oled_saved_us = t_us;
+				}
+			}
+			for (const auto &line : act.console)
+				for (size_t k = 0; k < sc.expect.console.size(); k++)
+					if (console_seen_s[k] < 0 && line.find(sc.expect.console[k].text) != std::string::npos)
+						console_seen_s[k] = t_us * 1e-6;
+			for (const auto &line : act.console)
+				std::printf("[control] %7.2f s  %s\n", t_us * 1e-6, line.c_str());
+			for (unsigned i = 0; i < DB_LEGS; i++) {
+				legs[i].enabled = act.act.motor_enable[i];
+				legs[i].angle_rad = act.act.motor[i].angle_rad;
+				legs[i].velocity_ff_rad_s = act.act.motor[i].velocity_ff_rad_s;
+				legs[i].torque_limit_n_m = act.act.motor[i].torque_limit_n_m;
+			}
 
+		}
 		// 4. Physics and sensors to t + 1 ms; the drives run on what the battery gives.
 		phys.set_supply_voltage(sensors.battery_voltage());
 		phys.step(SIM_WIRE_TICK_US * 1e-6, legs);

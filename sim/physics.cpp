@@ -285,6 +285,7 @@ struct Frame {
 } // namespace
 
 struct Physics::Impl {
+	Vec3 external_torque_b{0, 0, 0}; // a fault's torque on the hull, body frame
 	db_robot robot;
 	World world_desc;
 	Water water;
@@ -706,7 +707,8 @@ void Physics::step(double dt_s, const LegCommand cmd[DB_LEGS])
 	const Vec3 contact_w = hull_c_w + to_world(R, leg_c_b);
 
 	const Vec3 force_w = gravity_w + buoy_w + drag_w + flip_w + contact_w + flow_in_w;
-	const Vec3 torque_w = buoy_m_w + wave_m_w + hull_c_m_w + to_world(R, vec(ang_drag_b) + leg_m_b);
+	const Vec3 torque_w =
+		buoy_m_w + wave_m_w + hull_c_m_w + to_world(R, vec(ang_drag_b) + leg_m_b + s.external_torque_b);
 
 	// Added mass: scale each body axis so that ODE's dry-mass integration gives F/(m + Ma).
 	Vec3 fb = to_body(R, force_w), tb = to_body(R, torque_w);
@@ -801,5 +803,10 @@ void Physics::set_drive_fault(unsigned i, DriveFault f, double value)
 void Physics::set_supply_voltage(double v) { impl_->supply_v = std::max(0.0, v); }
 
 const World &Physics::world() const { return impl_->world_desc; }
+
+void Physics::set_external_torque(const double torque_body_n_m[3])
+{
+	impl_->external_torque_b = vec(torque_body_n_m);
+}
 
 } // namespace db::sim

@@ -101,6 +101,9 @@ public:
 	// The supply voltage the drives see (the battery's terminal voltage): limits their speed
 	// through the back-EMF.  Until called: the robot's motor_supply_voltage_v.  Clamped to >= 0.
 	void set_supply_voltage(double v);
+	// An external torque on the hull, body frame (N*m), until changed: a fault that rolls the
+	// robot over (a line caught on it, a wave); zero removes it.
+	void set_external_torque(const double torque_body_n_m[3]);
 	const World &world() const;
 
 private:

@@ -169,6 +169,8 @@ void Sensors::set_fault(FaultKind kind, bool active, int leg, double value)
 		break;
 	case FaultKind::BatterySag: battery_.set_extra_resistance_ohm(active ? value : 0); break;
 	case FaultKind::KillSwitch: kill_on_ = active; break;
+	case FaultKind::Capsize:
+	case FaultKind::ControlStall: break;
 	case FaultKind::DriveStuck:
 	case FaultKind::DriveOverheat:
 	case FaultKind::LinkCut:
