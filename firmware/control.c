@@ -346,8 +346,11 @@ static void announce_failsafes(struct control *c, const struct failsafe_result *
 	char line[HAL_CONSOLE_LINE_MAX];
 	for (unsigned id = 0; id < FS_COUNT; id++) {
 		const struct failsafe_info *fi = &failsafe_table[id];
-		if (id == FS_PILOT_INPUT)
-			continue; /* routine: a command simply stopped coming */
+		if (id == FS_PILOT_INPUT) { /* routine: said once at INFO, its clearing not at all */
+			if (r->newly_raised & (1u << id))
+				statustext(c, MAV_SEVERITY_INFO, "failsafe pilot_input: neutral");
+			continue;
+		}
 		if (c->bb && ((r->newly_raised | r->newly_cleared) & (1u << id)))
 			(void)blackbox_log_failsafe(c->bb, c->now_us, (uint8_t)id, (uint8_t)fi->action,
 						    (r->newly_raised >> id) & 1, fi->name);
