@@ -85,6 +85,9 @@ public:
 	// tunable: how often accept() looks at its abort hook, s.
 	static constexpr double kAcceptPollS = 0.1;
 	uint64_t relayed_to_control() const { return relayed_to_control_; }
+	// A datagram from a simulated station on the robot's network (a ground station), for the
+	// control stack's next STEP.  Not subject to the vision link's cuts.
+	void inject_to_control(const uint8_t *p, size_t n) { to_control_.emplace_back(p, p + n); }
 	uint64_t relayed_to_vision() const { return relayed_to_vision_; }
 
 private:

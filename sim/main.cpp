@@ -90,6 +90,7 @@ void usage(FILE *f)
 		"  [world] type = pool | open_water | beach, geometry, water_density_kg_m3, current_m_s,\n"
 		"          surge_*, attenuation_bgr_per_m, turbidity_per_m, backscatter_bgr, caustics\n"
 		"  [vision] mission period_s              [camera] model record      [sensors] file\n"
+		"  [control] config (its control configuration)   [gcs] heartbeat_until_s (a ground station)\n"
 		"  [diver] kick_hz kick_amplitude_deg gait, waypoint = t x y z [yaw_deg] (repeated)\n"
 		"  [cards] show = t duration DICTIONARY id [size_m] (repeated)\n"
 		"  [targets] target = name sphere|board x y z radius COLOUR (repeated)\n"
@@ -99,7 +100,7 @@ void usage(FILE *f)
 		"          vision_kill kill_switch capsize control_stall\n"
 		"  [log] truth_rate_hz   [run] end_grace_s\n"
 		"  [expect] depth_m depth_tolerance_m settle_s min_forward_m surface_depth_m\n"
-		"           max_depth_m min_walk_m mission min_frames\n"
+		"           max_depth_m min_walk_m mission min_frames surfaced_within_s, console = BY_S TEXT\n"
 		"\n"
 		"Outputs in RUN_DIR: truth.csv (ground truth), events.log (faults, checks), oled.png,\n"
 		"blackbox.dbb (the control stack's black box, with --launch; divebuddy-blackbox reads it), with\n"
@@ -514,6 +515,8 @@ int main(int argc, char **argv)
 	}
 
 	pid_t control_pid = -1, vision_pid = -1;
+	db_mav gcs{};
+	bool have_gcs = false; // a simulated ground station ([gcs] heartbeat_until_s)
 	if (o.launch) {
 		std::string key = o.run_dir + "/signing.key";
 		unlink(key.c_str());
@@ -522,6 +525,18 @@ int main(int argc, char **argv)
 		if (db_mav_key_create(key.c_str(), kerr)) {
 			std::fprintf(stderr, "divebuddy-sim: %s\n", kerr);
 			return 1;
+		}
+		if (sc.gcs_heartbeat_until_s >= 0) {
+			uint8_t kb[DB_MAV_KEY_BYTES];
+			timespec wall;
+			clock_gettime(CLOCK_REALTIME, &wall);
+			if (db_mav_key_load(key.c_str(), kb, kerr) ||
+			    db_mav_init(&gcs, DB_MAV_SYSID_GCS, MAV_COMP_ID_MISSIONPLANNER, 9, kb, false,
+					(uint64_t)wall.tv_sec * 1000000u + (uint64_t)wall.tv_nsec / 1000)) {
+				std::fprintf(stderr, "divebuddy-sim: simulated ground station: %s\n", kerr);
+				return 1;
+			}
+			have_gcs = true;
 		}
 		if (!o.control_config_given && !sc.control_config.empty())
 			o.control_config = sc.control_config; /* the scenario's own, unless overridden */
@@ -615,6 +630,14 @@ int main(int argc, char **argv)
 		}
 		for (const std::string &e : faults.take_events())
 			event(t_us, e.substr(e.find(" s ") == std::string::npos ? 0 : e.find(" s ") + 3));
+
+		// A simulated ground station's heartbeat, once a second while it is on.
+		if (have_gcs && t_us % 1000000 == 0 && t_us * 1e-6 <= sc.gcs_heartbeat_until_s) {
+			uint8_t hb[MAVLINK_MAX_PACKET_LEN];
+			db_mav_tick(&gcs, t_us);
+			uint16_t n = db_mav_heartbeat(&gcs, MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE, hb);
+			ls.inject_to_control(hb, n);
+		}
 
 		// 1. The camera, when a frame is due: rendered from ground truth at t, into the ring.
 		uint64_t frame = 0;

@@ -40,6 +40,7 @@ struct Raw {
 	int e_frames;
 	double e_surfaced_within;
 	char control[256];
+	double gcs_until;
 };
 
 #define OFF(f) offsetof(Raw, f)
@@ -99,6 +100,8 @@ const db_config_key keys[] = {
 	D("expect", "surfaced_within_s", e_surfaced_within, -1, 86400, "-1",
 	  "s after the first fault by which the robot is at surface_depth_m (0.3 m if not given)"),
 	S("control", "config", control, "", "the control stack's configuration for this scenario"),
+	D("gcs", "heartbeat_until_s", gcs_until, -1, 86400, "-1",
+	  "a simulated ground station heartbeats at 1 Hz until then, s; -1 = none"),
 	{"expect", "min_frames", DB_CONFIG_INT, OFF(e_frames), 0, -1, 100000000, "-1",
 	 "camera frames the vision stack must see, checked"},
 };
@@ -475,6 +478,7 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 	if (x.surfaced_within_s >= 0 && !x.check_surface)
 		x.surface_depth_m = 0.3;
 	sc.control_config = r.control;
+	sc.gcs_heartbeat_until_s = r.gcs_until;
 	if (!sc.control_config.empty() && access(sc.control_config.c_str(), R_OK))
 		return err = at("control", "config", "cannot read '" + sc.control_config + "'"), false;
 	const std::string m = r.e_mission;

@@ -54,6 +54,8 @@ struct Scenario {
 	std::string camera;             // camera model file; "" = no camera
 	bool record = false;            // write RUN_DIR/camera.avi and camera_truth.txt
 	std::string sensors = "config/sim-sensors.ini";
+	double gcs_heartbeat_until_s = -1; // [gcs] heartbeat_until_s: a simulated ground station
+	                                // sends signed 1 Hz heartbeats until then (-1: no GCS)
 	std::string control_config;     // [control] config: the control stack's configuration
 	                                // for this scenario ("" = divebuddy-sim's --control-config)
 	Scene scene;
