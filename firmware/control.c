@@ -576,7 +576,8 @@ static void job_heartbeat(struct control *c, uint64_t now_us)
 	if (c->fsr.raised & ((1u << FS_BATTERY_LOW) | (1u << FS_BATTERY_CRITICAL)))
 		healthy &= ~(uint32_t)MAV_SYS_STATUS_SENSOR_BATTERY;
 	mavlink_msg_sys_status_pack_status(c->mav.sysid, c->mav.compid, db_mav_tx(&c->mav), &msg, present,
-					   present, healthy, 0, (uint16_t)clamp(c->battery_v * 1000, 0, 65535), -1,
+					   present, healthy, 0,
+					   c->battery_v > 0 ? (uint16_t)clamp(c->battery_v * 1000, 0, 65534) : UINT16_MAX, -1,
 					   -1, 0, (uint16_t)clamp((double)c->count.link_dropped_tx, 0, 65535), 0,
 					   0, 0, 0, 0, 0, 0);
 	send_msg(c, &msg);
@@ -625,7 +626,7 @@ static void job_depth_telemetry(struct control *c, uint64_t now_us)
 	send_msg(c, &msg);
 	mavlink_msg_scaled_pressure_pack_status(c->mav.sysid, c->mav.compid, db_mav_tx(&c->mav), &msg,
 						(uint32_t)(now_us / 1000), (float)(c->pressure_pa / 100.0), 0,
-						(int16_t)(c->water_temp_c * 100), 0);
+						isfinite(c->water_temp_c) ? (int16_t)clamp(c->water_temp_c * 100, -32767, 32767) : 0, 0);
 	send_msg(c, &msg);
 }
 
@@ -826,8 +827,11 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 			}
 			ack(c, msg, cmd.command, MAV_RESULT_ACCEPTED);
 		} else if (cmd.command == MAV_CMD_DO_SET_MODE) {
-			if (!((uint32_t)cmd.param1 & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) || !isfinite(cmd.param2) ||
-			    cmd.param2 < 0) {
+			/* Floats from outside: range-checked before any conversion (an out-of-range
+			 * float-to-integer conversion is undefined). */
+			bool flag_ok = isfinite(cmd.param1) && cmd.param1 >= 0 && cmd.param1 < 256 &&
+				       ((unsigned)cmd.param1 & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED);
+			if (!flag_ok || !isfinite(cmd.param2) || cmd.param2 < 0 || cmd.param2 >= 256) {
 				refuse(c, msg, cmd.command, "mode change", "custom mode flag and number expected");
 				break;
 			}

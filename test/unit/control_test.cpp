@@ -1042,4 +1042,31 @@ TEST_F(Control, LoopStatsInTelemetryAndSustainedOverrunsSurface)
 	c_.loop = nullptr;
 }
 
+TEST_F(Control, OutOfRangeModeNumbersAreRefusedNotConverted)
+{
+	arm_at(0.5);
+	for (float p2 : {1e30f, -1.0f, NAN, 7.5e9f, 300.0f}) {
+		out_.clear();
+		db_mav_tick(&vision_, t_);
+		mavlink_message_t msg;
+		mavlink_msg_command_long_pack_status(vision_.sysid, vision_.compid, db_mav_tx(&vision_), &msg,
+						     DB_MAV_SYSID, DB_MAV_COMPID_CONTROL, MAV_CMD_DO_SET_MODE, 0,
+						     (float)MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, p2, 0, 0, 0, 0, 0);
+		push(vision_, msg);
+		run(1);
+		expect_one_ack(MAV_CMD_DO_SET_MODE, MAV_RESULT_DENIED);
+		EXPECT_EQ(c_.mode, CONTROL_MODE_IDLE) << "param2 " << p2;
+	}
+	out_.clear();
+	db_mav_tick(&vision_, t_);
+	mavlink_message_t msg;
+	mavlink_msg_command_long_pack_status(vision_.sysid, vision_.compid, db_mav_tx(&vision_), &msg, DB_MAV_SYSID,
+					     DB_MAV_COMPID_CONTROL, MAV_CMD_DO_SET_MODE, 0, 1e38f,
+					     (float)CONTROL_MODE_HOVER, 0, 0, 0, 0, 0);
+	push(vision_, msg);
+	run(1);
+	expect_one_ack(MAV_CMD_DO_SET_MODE, MAV_RESULT_DENIED);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_IDLE) << "a flag word of 1e38";
+}
+
 } // namespace
