@@ -343,6 +343,8 @@ static void job_link_rx(struct control *c, uint64_t now_us)
 
 static void announce_failsafes(struct control *c, const struct failsafe_result *r)
 {
+	if (!(r->newly_raised | r->newly_cleared))
+		return; /* the usual tick: nothing changed */
 	char line[HAL_CONSOLE_LINE_MAX];
 	for (unsigned id = 0; id < FS_COUNT; id++) {
 		const struct failsafe_info *fi = &failsafe_table[id];
