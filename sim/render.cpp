@@ -508,6 +508,19 @@ struct Renderer::Impl {
 	// Pass 3 of a row: colour = alb * (L0 + L1 * caustic) * E[se] + vg * F[sf] per channel,
 	// with E = 255 L exp(-c s) and F = veil (1 - exp(-(c + turb) s)) from look-up rows of 4
 	// floats (B, G, R, 0): one load each.
+	// One vector of pixels' shading terms into the row buffers that combine_row() reads.
+	void store_shading(int u, const cv::v_float32x4 alb[3], const cv::v_float32x4 &l0, const cv::v_float32x4 &l1,
+			   const cv::v_float32x4 &se, const cv::v_float32x4 &sf, const cv::v_float32x4 &vg)
+	{
+		for (int c = 0; c < 3; c++)
+			cv::v_store(&row_alb[c][u], alb[c]);
+		cv::v_store(&row_l0[u], l0);
+		cv::v_store(&row_l1[u], l1);
+		cv::v_store(&row_se[u], se);
+		cv::v_store(&row_sf[u], sf);
+		cv::v_store(&row_vg[u], vg);
+	}
+
 	void combine_row(uint8_t *row)
 	{
 		using V = cv::v_float32x4;
@@ -736,13 +749,7 @@ struct Renderer::Impl {
 					vsurface(isS, dz * cv::v_load(&inrm[u]), d, tir_alb, l0, l1,
 						 alb, se, sf, k);
 				vcaustic_index(a, b, k, u);
-				for (int c = 0; c < 3; c++)
-					cv::v_store(&row_alb[c][u], alb[c]);
-				cv::v_store(&row_l0[u], l0);
-				cv::v_store(&row_l1[u], l1);
-				cv::v_store(&row_se[u], se);
-				cv::v_store(&row_sf[u], sf);
-				cv::v_store(&row_vg[u], one);
+				store_shading(u, alb, l0, l1, se, sf, one);
 			}
 			combine_row(out.ptr<uint8_t>(v));
 		}
@@ -818,17 +825,10 @@ struct Renderer::Impl {
 				if (cv::v_check_any(isS))
 					vsurface(isS, up, d, tir_alb, l0, l1, alb, se, sf, k);
 				vcaustic_index(hx, hy, k, u);
-				for (int c = 0; c < 3; c++)
-					cv::v_store(&row_alb[c][u], alb[c]);
-				cv::v_store(&row_l0[u], l0);
-				cv::v_store(&row_l1[u], l1);
-				cv::v_store(&row_se[u], se);
-				cv::v_store(&row_sf[u], sf);
 				// the veil is brighter looking up
-				cv::v_store(&row_vg[u],
-					    cv::v_setall_f32(0.8f) +
-						cv::v_setall_f32(0.4f) *
-						    cv::v_max(up, cv::v_setall_f32(-0.5f)));
+				store_shading(u, alb, l0, l1, se, sf,
+					      cv::v_setall_f32(0.8f) +
+						      cv::v_setall_f32(0.4f) * cv::v_max(up, cv::v_setall_f32(-0.5f)));
 			}
 			combine_row(out.ptr<uint8_t>(v));
 		}
