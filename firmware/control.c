@@ -348,18 +348,16 @@ static void announce_failsafes(struct control *c, const struct failsafe_result *
 	char line[HAL_CONSOLE_LINE_MAX];
 	for (unsigned id = 0; id < FS_COUNT; id++) {
 		const struct failsafe_info *fi = &failsafe_table[id];
-		if (id == FS_PILOT_INPUT) { /* routine: said once at INFO, its clearing not at all */
-			if (r->newly_raised & (1u << id))
-				statustext(c, MAV_SEVERITY_INFO, "failsafe pilot_input: neutral");
-			continue;
-		}
 		if (c->bb && ((r->newly_raised | r->newly_cleared) & (1u << id)))
 			(void)blackbox_log_failsafe(c->bb, c->now_us, (uint8_t)id, (uint8_t)fi->action,
 						    (r->newly_raised >> id) & 1, fi->name);
-		if (r->newly_raised & (1u << id)) {
+		if ((r->newly_raised & (1u << id)) && fi->routine) {
+			snprintf(line, sizeof line, "failsafe %s: %s", fi->name, failsafe_action_name(fi->action));
+			statustext(c, MAV_SEVERITY_INFO, line);
+		} else if (r->newly_raised & (1u << id)) {
 			snprintf(line, sizeof line, "failsafe %s: %s", fi->name, failsafe_action_name(fi->action));
 			statustext(c, fi->action >= FSA_SURFACE ? MAV_SEVERITY_CRITICAL : MAV_SEVERITY_WARNING, line);
-		} else if (r->newly_cleared & (1u << id)) {
+		} else if ((r->newly_cleared & (1u << id)) && !fi->routine) {
 			snprintf(line, sizeof line, "failsafe %s cleared", fi->name);
 			statustext(c, MAV_SEVERITY_INFO, line);
 		}
@@ -448,8 +446,10 @@ static void job_safety(struct control *c, uint64_t now_us)
 	default:
 		break;
 	}
-	if (r.newly_raised & (1u << FS_PILOT_INPUT))
-		c->surge_cmd = c->yaw_rate_cmd = 0;
+	/* NEUTRAL acts on the tick it is raised, whatever outranks it. */
+	for (unsigned id = 0; id < FS_COUNT; id++)
+		if ((r.newly_raised & (1u << id)) && failsafe_table[id].action == FSA_NEUTRAL)
+			c->surge_cmd = c->yaw_rate_cmd = 0;
 
 	/* Surfaced on a critical battery: power down there, where the diver can pick it up. */
 	if (c->mode == CONTROL_MODE_SURFACE && c->depth_m < k->surface_depth_m) {

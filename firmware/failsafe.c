@@ -9,7 +9,7 @@ const struct failsafe_info failsafe_table[FS_COUNT] = {
 	[FS_VISION_LOST_LONG] = {"vision_lost_long", FSA_SURFACE, false,
 				 "no vision heartbeat for vision_timeout_s + vision_surface_s"},
 	[FS_GCS_LOST] = {"gcs_lost", FSA_WARN, false, "a ground station went silent for gcs_timeout_s"},
-	[FS_PILOT_INPUT] = {"pilot_input", FSA_NEUTRAL, false, "no motion command for command_timeout_s"},
+	[FS_PILOT_INPUT] = {"pilot_input", FSA_NEUTRAL, false, "no motion command for command_timeout_s", true},
 	[FS_LEAK] = {"leak", FSA_SURFACE, true, "leak line asserted"},
 	[FS_DRIVE] = {"drive", FSA_SURFACE, false, "a drive faulted or silent for drive_timeout_s"},
 	[FS_DRIVES_LOST] = {"drives_lost", FSA_STOP_ALL, true, "more than max_failed_drives drives failed"},
@@ -130,9 +130,7 @@ void failsafe_update(struct failsafe *f, const struct failsafe_inputs *in, struc
 				continue;
 			if (!f->false_since_us[id])
 				f->false_since_us[id] = now ? now : 1;
-			/* The pilot-input failsafe acts once (it zeroes the commands) and stands down at
-			 * once, so a fresh command is obeyed. */
-			if (id == FS_PILOT_INPUT || older(now, f->false_since_us[id], f->cfg.clear_s) ||
+			if (failsafe_table[id].routine || older(now, f->false_since_us[id], f->cfg.clear_s) ||
 			    f->cfg.clear_s <= 0)
 				f->raised &= ~bit;
 		}

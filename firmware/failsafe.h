@@ -107,6 +107,8 @@ struct failsafe_info {
 	enum failsafe_action action;
 	bool latched;
 	const char *trigger;     /* for docs and STATUSTEXT */
+	bool routine;            /* acts once and stands down at once (no clear_s), so a fresh
+				  * command is obeyed; said at INFO, its clearing not said */
 };
 extern const struct failsafe_info failsafe_table[FS_COUNT];
 const char *failsafe_action_name(enum failsafe_action a);
