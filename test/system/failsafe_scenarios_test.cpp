@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <dirent.h>
 #include <string>
 #include <vector>
@@ -51,7 +52,10 @@ TEST_P(FailsafeScenario, ActsWithinItsTimeBound)
 					 "--csv", dir.file("bb.csv")});
 	EXPECT_EQ(bb.status, 0) << bb.out << bb.err;
 	if (GetParam().find("fault-sensors") == std::string::npos) {
-		EXPECT_NE(bb.out.find("FAILSAFE"), std::string::npos) << bb.out;
+		// The summary line reads "records: N  MODE n  COMMAND n  FAILSAFE n ...".
+		size_t at = bb.out.find("FAILSAFE ");
+		long failsafes = at == std::string::npos ? -1 : std::atol(bb.out.c_str() + at + 9);
+		EXPECT_GE(failsafes, 1) << "the failsafe must be in the black box:\n" << bb.out;
 	}
 	EXPECT_GT(dbtest::slurp(dir.file("bb.csv")).size(), 10000u) << "50 Hz snapshots for the whole run";
 	bool judged = r.out.find("check control says") != std::string::npos ||
