@@ -217,7 +217,10 @@ static void sensors_imu(struct control *c, uint64_t now_us)
 	const struct failsafe_config *k = &c->cfg->failsafe;
 	struct hal_imu_sample s;
 	int rc = hal_imu_read(&c->hal->imu, &s);
-	if (rc == 0 && imu_plausible(&s)) {
+	if (rc == 0 && c->imu_valid && s.seq == c->imu_read_seq) {
+		/* The sample already taken (the IMU streams slower than the loop): only its age changes. */
+	} else if (rc == 0 && imu_plausible(&s)) {
+		c->imu_read_seq = s.seq;
 		/* A new sample must show a new measurement: a hung filter repeats bit-identical
 		 * values with a fresh sequence number, which no live sensor's noise ever does. */
 		bool fresh = s.seq != c->imu_seq &&
@@ -408,7 +411,7 @@ static void job_safety(struct control *c, uint64_t now_us)
 
 	/* Legs the failsafes took out stay powered down (the gait swims on the others). */
 	uint8_t newly = r.failed_legs & (uint8_t)~c->legs_stopped;
-	for (unsigned i = 0; i < DB_LEGS; i++)
+	for (unsigned i = 0; newly && i < DB_LEGS; i++)
 		if (newly & (1u << i)) {
 			(void)hal_motor_disable(&c->hal->motor, i);
 			char line[HAL_CONSOLE_LINE_MAX];
@@ -416,7 +419,7 @@ static void job_safety(struct control *c, uint64_t now_us)
 			statustext(c, MAV_SEVERITY_CRITICAL, line);
 		}
 	c->legs_stopped |= newly;
-	for (unsigned i = 0; i < DB_LEGS; i++)
+	for (unsigned i = 0; newly && i < DB_LEGS; i++)
 		if (newly & (1u << i))
 			(void)gait_set_leg_enabled(&c->gait, i, false);
 	if (!armed)
@@ -447,7 +450,7 @@ static void job_safety(struct control *c, uint64_t now_us)
 		break;
 	}
 	/* NEUTRAL acts on the tick it is raised, whatever outranks it. */
-	for (unsigned id = 0; id < FS_COUNT; id++)
+	for (unsigned id = 0; r.newly_raised && id < FS_COUNT; id++)
 		if ((r.newly_raised & (1u << id)) && failsafe_table[id].action == FSA_NEUTRAL)
 			c->surge_cmd = c->yaw_rate_cmd = 0;
 
@@ -474,7 +477,7 @@ static void job_autopilot(struct control *c, uint64_t now_us)
 {
 	(void)now_us;
 	const struct control_config *k = c->cfg;
-	const double dt = (double)c->period_us * 1e-6;
+	const double dt = c->autopilot_dt_s;
 	struct control_efforts e = {0};
 	bool swimming = c->mode == CONTROL_MODE_SWIM || c->mode == CONTROL_MODE_HOVER ||
 			c->mode == CONTROL_MODE_SURFACE;
@@ -680,7 +683,7 @@ static const struct control_job {
 	{"link_rx", job_link_rx, EVERY_TICK, 100000},
 	{"safety", job_safety, EVERY_TICK, 20000},
 	{"modes", job_modes, EVERY_TICK, 5000},
-	{"autopilot", job_autopilot, EVERY_TICK, 20000},
+	{"autopilot", job_autopilot, offsetof(struct control_config, autopilot_hz), 20000},
 	{"gait", job_gait, EVERY_TICK, 30000},
 	{"legs", job_legs, EVERY_TICK, 30000},
 	{"display", job_display, offsetof(struct control_config, display_hz), 100000},
@@ -952,6 +955,9 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 		if (jobs[i].rate_hz_offset != EVERY_TICK)
 			memcpy(&r, (const char *)cfg + jobs[i].rate_hz_offset, sizeof r);
 		c->job_period[i] = r > 0 ? (uint32_t)fmax(1, llround(cfg->rate_hz / r)) : 1;
+		c->job_countdown[i] = 1; /* every job runs on the first tick */
+		if (jobs[i].run == job_autopilot)
+			c->autopilot_dt_s = (double)(c->period_us * c->job_period[i]) * 1e-6;
 		loopstats_init(&c->job_stats[i], jobs[i].budget_ns);
 	}
 	c->mode = CONTROL_MODE_BOOT;
@@ -966,8 +972,9 @@ void control_tick(struct control *c, uint64_t now_us)
 	c->now_us = now_us;
 	uint64_t t0 = hal_clock_now_ns(&c->hal->clock);
 	for (unsigned i = 0; i < N_JOBS; i++) {
-		if (c->count.ticks % c->job_period[i])
-			continue;
+		if (--c->job_countdown[i])
+			continue; /* a job of period p runs on ticks 0, p, 2p, ... */
+		c->job_countdown[i] = c->job_period[i];
 		jobs[i].run(c, now_us);
 		uint64_t t1 = hal_clock_now_ns(&c->hal->clock);
 		loopstats_add(&c->job_stats[i], sat32(t1 - t0));

@@ -61,6 +61,7 @@ struct control {
 	bool imu_valid;        /* a plausible sample has been read */
 	bool imu_ok;           /* ... and it is fresh */
 	uint64_t imu_ok_us;
+	uint32_t imu_read_seq; /* of the last sample taken */
 	uint32_t imu_seq;
 	uint64_t imu_seq_us;   /* when imu_seq last changed */
 	double roll_rad, pitch_rad, yaw_rad; /* NED, from the IMU quaternion */
@@ -106,6 +107,8 @@ struct control {
 	uint8_t fb[HAL_DISPLAY_FB_BYTES];
 	/* job scheduling: period of each job in ticks; timing of each (ns, from the real clock) */
 	uint32_t job_period[16];
+	uint32_t job_countdown[16];     /* ticks until each job runs next */
+	double autopilot_dt_s;          /* the autopilot's period (it runs at cfg->autopilot_hz) */
 	struct loopstats job_stats[16];
 	unsigned stats_cursor;          /* the next DIVEBUDDY_LOOP_STATS entry to send */
 	struct rt_loop *loop;           /* the real-time loop (main sets it; NULL in tests) */

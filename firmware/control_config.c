@@ -25,6 +25,8 @@ static const struct db_config_key keys[] = {
 	{"loop", "overrun_limit", DB_CONFIG_INT, OFF(overrun_limit), 0, 1, 100000, "50",
 	 "missed periods within overrun_window_s that trigger the overrun failsafe"},
 	D("loop", "overrun_window_s", overrun_window_s, 0.1, 60, "1", "s"),
+	D("loop", "autopilot_hz", autopilot_hz, 10, 1000, "100",
+	  "depth and attitude hold rate, Hz (the IMU's; gait and legs run every tick)"),
 	{"link", "key_file", DB_CONFIG_STRING, OFF(key_file), SZ(key_file), 0, 0, "",
 	 "MAVLink signing key (divebuddy-keygen); empty needs allow_unsigned"},
 	{"link", "allow_unsigned", DB_CONFIG_BOOL, OFF(allow_unsigned), 0, 0, 0, "false",

@@ -22,6 +22,7 @@ struct control_config {
 	bool lock_memory;          /* mlockall and a prefaulted stack */
 	int overrun_limit;         /* this many missed periods within overrun_window_s: failsafe */
 	double overrun_window_s;
+	double autopilot_hz;       /* depth and attitude hold run this often (<= rate_hz) */
 	char key_file[256];
 	bool allow_unsigned;
 	double command_timeout_s;  /* motion command older than this: surge 0 */
@@ -42,9 +43,9 @@ struct control_config {
 	struct gait_settings gait;   /* loaded from gait_file */
 	double heartbeat_hz, attitude_hz, depth_hz;
 	double display_hz;           /* OLED redraws at most this often */
-	double loop_stats_hz;
+	double loop_stats_hz;        /* DIVEBUDDY_LOOP_STATS entries per second (one job each) */
 	double blackbox_hz;          /* black-box telemetry snapshots per second */
-	char blackbox_path[256];     /* folder or file of the black box; "" = none */        /* DIVEBUDDY_LOOP_STATS entries per second (one job each) */
+	char blackbox_path[256];     /* folder or file of the black box; "" = none */
 };
 
 #define CONTROL_CONFIG_ERR_LEN 512

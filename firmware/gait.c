@@ -85,6 +85,8 @@ static inline void track2(double *x, double *v, double target, double vmax, doub
 			  double dt)
 {
 	double e = target - *x, ae = fabs(e);
+	if (e == 0 && *v == 0)
+		return; /* arrived and at rest: what the steps below compute too */
 	/*
 	 * Braking from v in steps v, v - a dt, ..., v - m a dt (x += v dt each) covers
 	 * dt ((m + 1) v - a dt m (m + 1) / 2), m = floor(n) with a dt^2 n (n + 1) / 2 = |e|: the
@@ -541,6 +543,39 @@ static void leg_cos_sin(struct gait *g, unsigned i, double psi, double phi, doub
 	*s = sp * cd + cp * sd;
 }
 
+/* a and b are the same double, -0 and +0 apart (atan2 tells them apart). */
+static inline bool same_bits(double a, double b)
+{
+	return memcmp(&a, &b, sizeof a) == 0;
+}
+
+/*
+ * A leg's thrust vector (x, z) into its amplitude and offset targets.  The result depends on the
+ * gait and (x, z) alone, so the leg keeps the last one (struct gait_aim) and this runs only when
+ * they change: the autopilot updates the efforts at its own rate (control.ini autopilot_hz, 100 Hz)
+ * while the gait runs at 1 kHz, and the libm calls here are most of a tick's arithmetic.
+ * hypot and atan2 stay exact: the trackers and the amplitude's clamp at 0 amplify even a 1-ulp
+ * change of their targets into visible trajectory differences.
+ */
+static void aim(const struct gait_osc_config *o, enum gait_kind kind, double x, double z, struct gait_aim *m)
+{
+	m->kind = kind;
+	m->x = x;
+	m->z = z;
+	m->pointed = true;
+	if (kind == GAIT_SURFACE) {
+		m->off_rad = atan2(o->keel, x); /* in (0, pi): below the horizontal */
+		double amp = min2(o->amplitude_max_rad * min2(1, fabs(x)),
+				  min2(m->off_rad - o->margin_rad, M_PI - o->margin_rad - m->off_rad));
+		m->amp_rad = max2(0, amp);
+		return;
+	}
+	double mag = hypot(x, z);
+	m->amp_rad = o->amplitude_max_rad * min2(1, mag);
+	m->pointed = mag > 1e-6;
+	m->off_rad = m->pointed ? atan2(z, x) : 0;
+}
+
 static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 {
 	const struct gait_config *c = &g->cfg;
@@ -590,18 +625,13 @@ static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 		if (!o) {
 			amp_t = 0;
 			off_t = c->rest_angle_rad[i];
-		} else if (g->kind == GAIT_SURFACE) {
-			off_t = atan2(o->keel, x); /* in (0, pi): below the horizontal */
-			amp_t = min2(o->amplitude_max_rad * min2(1, fabs(x)),
-				     min2(off_t - o->margin_rad, M_PI - o->margin_rad - off_t));
-			amp_t = max2(0, amp_t);
 		} else {
-			/* hypot and atan2 stay: the trackers and the amplitude's clamp at 0 amplify even a
-			 * 1-ulp change of their targets into visible trajectory differences */
-			double mag = hypot(x, z);
-			amp_t = o->amplitude_max_rad * min2(1, mag);
+			struct gait_aim *m = &l->aim;
+			if (!(m->kind == g->kind && same_bits(m->x, x) && same_bits(m->z, z)))
+				aim(o, g->kind, x, z, m);
+			amp_t = m->amp_rad;
 			/* No direction to point at: keep the current offset. */
-			off_t = mag > 1e-6 ? atan2(z, x) : l->off_rad;
+			off_t = m->pointed ? m->off_rad : l->off_rad;
 		}
 		off_t = nearest_turn(off_t, l->off_rad);
 

@@ -144,6 +144,14 @@ struct gait_config {
 	double walk_sweep_rate_rad_s, walk_sweep_accel_rad_s2;
 };
 
+/* The last thrust vector a water gait aimed a leg at, and the targets it gave (gait.c aim()). */
+struct gait_aim {
+	enum gait_kind kind;                  /* GAIT_REST (never aimed) = none yet */
+	double x, z;
+	double amp_rad, off_rad;
+	bool pointed;                         /* |(x, z)| > 0: off_rad is a direction */
+};
+
 /* Runtime state of one leg (read-only outside gait.c; tests look at it). */
 struct gait_leg {
 	/* water oscillator */
@@ -155,6 +163,7 @@ struct gait_leg {
 	double walk_base_rad, corr_rad, corr_rate_rad_s;
 	/* zero tracker, also the parked state of a disabled leg */
 	double z_rad, z_rate_rad_s, z_target_rad;
+	struct gait_aim aim;
 	bool enabled;
 };
 

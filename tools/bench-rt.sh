@@ -12,8 +12,15 @@
 #                                    same flood, so the ratio is what the loop adds, not what the
 #                                    flood costs the kernel
 #   control.flood_rate_pps           the flood rate achieved
-#   control.instructions_per_tick    callgrind: instructions inside control_tick per tick on the
-#                                    fake board, armed and swimming (no system calls in it)
+#   control.instructions_per_tick    callgrind, on the fake board (no system calls), armed and
+#                                    swimming with the sensors at the robot's rates: instructions
+#                                    per tick for gait + control + safety (goal <= 5,000), that is
+#                                    control_tick without the MAVLink jobs (link_rx: parsing and
+#                                    signature checks; heartbeat, attitude, depth, loop_stats:
+#                                    telemetry packing and signing) and the display and black-box
+#                                    copies
+#   control.instructions_per_tick_all  all of control_tick, those jobs included
+#   control.instructions_per_tick.JOB  each job's own share (inclusive), per tick
 #
 # cyclictest and the control stack alternate in ROUNDS short runs each, and each side's
 # histograms (1 us buckets up to 10 ms) are pooled, so slow drifts of this noisy VM hit both
@@ -164,8 +171,27 @@ if command -v valgrind > /dev/null; then
   valgrind --tool=callgrind --toggle-collect=control_tick --callgrind-out-file="$tmp/cg.out" \
     "$build/bench/control_callgrind" --ticks "$ticks" > "$tmp/cg.stdout" 2> "$tmp/cg.err" || {
     log "control_callgrind failed:"; cat "$tmp/cg.stdout" "$tmp/cg.err" >&2; exit 1; }
-  ir=$(sed -n 's/^totals: *\([0-9]*\).*/\1/p' "$tmp/cg.out" | head -1)
-  emit control.instructions_per_tick "$(python3 -c "print(round($ir / $ticks))")" instructions
+  callgrind_annotate --inclusive=yes --threshold=100 "$tmp/cg.out" > "$tmp/cg.txt" 2> /dev/null || {
+    log "callgrind_annotate failed"; exit 1; }
+  python3 - "$tmp/cg.out" "$tmp/cg.txt" "$ticks" >> "$results" <<'PY'
+import json, re, sys
+out, ann, ticks = open(sys.argv[1]).read(), open(sys.argv[2]).read(), int(sys.argv[3])
+total = int(re.search(r"^totals: *(\d+)", out, re.M).group(1))
+# Inclusive cost of each job function (called through the job table, so never inlined away).
+jobs = {m.group(2): int(m.group(1).replace(",", ""))
+        for m in re.finditer(r"^\s*([\d,]+) .*firmware/control\.c:job_([a-z_]+) \[", ann, re.M)}
+link = ["link_rx"]
+telemetry = ["heartbeat", "attitude", "depth_telemetry", "loop_stats", "display", "blackbox"]
+missing = [j for j in link + telemetry + ["gait", "legs", "safety", "sensors"] if j not in jobs]
+if missing:
+    sys.exit("bench-rt: callgrind: no cost for job(s) %s" % ", ".join(missing))
+core = total - sum(jobs.get(j, 0) for j in link + telemetry)
+per = lambda v: round(v / ticks)
+print(json.dumps({"name": "control.instructions_per_tick", "value": per(core), "unit": "instructions"}))
+print(json.dumps({"name": "control.instructions_per_tick_all", "value": per(total), "unit": "instructions"}))
+for j in sorted(jobs):
+    print(json.dumps({"name": "control.instructions_per_tick.%s" % j, "value": per(jobs[j]), "unit": "instructions"}))
+PY
 else
   log "valgrind not installed: no control.instructions_per_tick"
 fi

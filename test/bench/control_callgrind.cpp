@@ -5,10 +5,12 @@
 //   valgrind --tool=callgrind --toggle-collect=control_tick control_callgrind --ticks N
 // and reports the instructions counted inside control_tick divided by N
 // (control.instructions_per_tick).  The fake board makes no system calls, so the count is the
-// stack's own work: sensors, link parsing (the vision stack's commands at 10 Hz, each signature
+// stack's own work at the robot's sensor rates (aqua.ini): sensors, link parsing (the vision stack's commands at 10 Hz, each signature
 // checked), safety, autopilot, gait, legs and telemetry packing and signing.
 // Not a Google Benchmark program: tools/run-bench.sh runs it only under callgrind.
 // Run from the repository root.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -82,18 +84,28 @@ int main(int argc, char **argv)
 	static db_mav vision;
 	db_mav_init(&vision, DB_MAV_SYSID, DB_MAV_COMPID_VISION, 1, kKey, false, kUnixT0_us);
 
+	// The sensors stream at the robot's rates (config/aqua.ini [sensors]: IMU 100 Hz, depth 50 Hz),
+	// the drives' state every tick (one CiA 402 TPDO per SYNC).
+	const long imu_every = std::max(1L, std::lround(cfg.rate_hz / robot.imu_rate_hz));
+	const long depth_every = std::max(1L, std::lround(cfg.rate_hz / robot.depth_rate_hz));
 	mavlink_message_t msg;
 	uint64_t t = 0;
 	for (long k = 0; k < ticks; k++, t += c.period_us) {
 		f->now_us = t;
-		f->imu.timestamp_us = f->depth.timestamp_us = t;
-		f->imu.seq++;
-		f->depth.seq++;
 		// A live sensor's noise: the stack takes bit-identical samples for a hung sensor.
-		double wobble = (double)((f->imu.seq * 2654435761u) >> 24) / 255.0 - 0.5;
-		f->imu.gyro_rad_s[0] = 1e-3 * wobble;
-		f->imu.accel_m_s2[2] = -9.81 + 1e-2 * wobble;
-		f->depth.pressure_pa = 101325 + 997 * 9.80665 * 1.5 + 2.0 * wobble;
+		if (k % imu_every == 0) {
+			f->imu.timestamp_us = t;
+			f->imu.seq++;
+			double wobble = (double)((f->imu.seq * 2654435761u) >> 24) / 255.0 - 0.5;
+			f->imu.gyro_rad_s[0] = 1e-3 * wobble;
+			f->imu.accel_m_s2[2] = -9.81 + 1e-2 * wobble;
+		}
+		if (k % depth_every == 0) {
+			f->depth.timestamp_us = t;
+			f->depth.seq++;
+			double wobble = (double)((f->depth.seq * 2654435761u) >> 24) / 255.0 - 0.5;
+			f->depth.pressure_pa = 101325 + 997 * 9.80665 * 1.5 + 2.0 * wobble;
+		}
 		f->link_out_count = 0;
 		db_mav_tick(&vision, t);
 		// The vision stack at 10 Hz: heartbeat, then (armed) a depth target and a surge command.

@@ -449,6 +449,55 @@ TEST_F(Control, DepthTargetClampedAndFiltered)
 	EXPECT_EQ(c_.depth_target_m, 1.5) << "NaN ignored";
 }
 
+// The autopilot runs at [loop] autopilot_hz (the IMU's rate) and its efforts hold in between,
+// so the gait re-aims its legs only when they change; the gait and the legs run every tick.
+TEST_F(Control, AutopilotRunsAtItsRateAndHoldsInBetween)
+{
+	const uint32_t every = (uint32_t)std::lround(cfg_.rate_hz / cfg_.autopilot_hz);
+	ASSERT_GT(every, 1u) << "control.ini: autopilot_hz below rate_hz";
+	EXPECT_DOUBLE_EQ(c_.autopilot_dt_s, every * 1e-6 * (double)c_.period_us);
+	arm_at(0.0);
+	depth_target(0.3f); // unsaturated: kp * 0.3 m < 1
+	run(5);
+	int changes = 0;
+	int legs_moved = 0;
+	double last = c_.eff.heave, last_angle = c_.legs[0].angle_rad;
+	uint64_t last_change = c_.count.ticks;
+	for (int k = 0; k < 200; k++) {
+		run(1);
+		if (c_.eff.heave != last) {
+			if (changes++) {
+				EXPECT_EQ(c_.count.ticks - last_change, every) << "heave changed off the autopilot's period";
+			}
+			last_change = c_.count.ticks;
+			last = c_.eff.heave;
+		}
+		legs_moved += c_.legs[0].angle_rad != last_angle;
+		last_angle = c_.legs[0].angle_rad;
+	}
+	EXPECT_GE(changes, 200 / (int)every - 1) << "the depth PID integrates 0.3 m of error: heave moves every run";
+	EXPECT_GT(legs_moved, 190) << "the gait runs every tick";
+}
+
+// A sample is taken once: the same sequence number again is the same sample (hal_imu.h).
+TEST_F(Control, ImuSampleTakenOncePerSequenceNumber)
+{
+	live_imu_ = false;
+	imu_ready(0.0);
+	depth_ready(1.0);
+	fake_->imu.seq = 7;
+	run(1);
+	EXPECT_NEAR(c_.roll_rad, 0.0, 1e-12);
+	imu_ready(0.3); // a changed quaternion under the same seq: not a new sample
+	run(1);
+	EXPECT_NEAR(c_.roll_rad, 0.0, 1e-12) << "the sample of seq 7 was already taken";
+	fake_->imu.seq = 8;
+	fake_->imu.gyro_rad_s[0] = 1e-4;
+	run(1);
+	EXPECT_NEAR(c_.roll_rad, 0.3, 1e-9) << "seq 8 is a new sample";
+	EXPECT_TRUE(c_.imu_ok);
+}
+
 TEST_F(Control, ManualControlSurgeTimesOut)
 {
 	arm_at(1.0);

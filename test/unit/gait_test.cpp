@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 
@@ -552,6 +553,54 @@ TEST(Gait, ContinuousThroughCommandStepsInEveryGait)
 		}
 		ASSERT_TRUE(w.ok) << gait_name(k);
 	}
+}
+
+// Each leg keeps its last aim (amplitude and offset targets from its thrust vector) and
+// recomputes it only when the vector changes: the outputs are bit-identical to a gait that
+// recomputes it every tick, through held commands, steps, sign changes of zero, a disabled leg
+// and gait changes.
+TEST(Gait, AimCacheChangesNothing)
+{
+	const gait_config c = load();
+	gait cached, fresh;
+	ready(cached, c, GAIT_SWIM);
+	ready(fresh, c, GAIT_SWIM);
+	std::mt19937 rng(5);
+	std::uniform_real_distribution<double> u(-1.2, 1.2);
+	std::uniform_int_distribution<int> hold(1, 40);
+	gait_cmd cmd{};
+	int left = 0, recomputed = 0;
+	leg_target a[DB_LEGS], b[DB_LEGS];
+	const gait_kind kinds[] = {GAIT_SWIM, GAIT_HOVER, GAIT_SURFACE, GAIT_SWIM};
+	for (int i = 0; i < 12000; i++) {
+		if (left-- <= 0) {
+			cmd = gait_cmd{u(rng), u(rng), u(rng), u(rng), u(rng)};
+			if (i % 7 == 0)
+				cmd = gait_cmd{0.0, -0.0, 0.0, -0.0, 0.0}; // no direction: keep the offset
+			left = hold(rng);
+		}
+		if (i % 3000 == 0) {
+			ASSERT_EQ(gait_set(&cached, kinds[i / 3000]), 0);
+			ASSERT_EQ(gait_set(&fresh, kinds[i / 3000]), 0);
+		}
+		if (i == 4500 || i == 7500) {
+			gait_set_leg_enabled(&cached, DB_LEG_ML, i == 7500);
+			gait_set_leg_enabled(&fresh, DB_LEG_ML, i == 7500);
+		}
+		for (auto &l : fresh.leg)
+			l.aim.kind = GAIT_REST; // forget: aim again this tick
+		double before = cached.leg[DB_LEG_FL].aim.x;
+		gait_step(&cached, &cmd, kDt, a);
+		gait_step(&fresh, &cmd, kDt, b);
+		recomputed += cached.leg[DB_LEG_FL].aim.x != before;
+		for (unsigned l = 0; l < DB_LEGS; l++) {
+			ASSERT_EQ(std::memcmp(&a[l], &b[l], sizeof a[l]), 0)
+				<< "tick " << i << " leg " << db_leg_name(l) << ": " << a[l].angle_rad << " vs "
+				<< b[l].angle_rad;
+		}
+	}
+	EXPECT_LT(recomputed, 12000 / 5) << "held commands reuse the aim";
+	EXPECT_GT(recomputed, 100) << "changed commands re-aim";
 }
 
 TEST(Gait, SteadySwimUsesTheWaterBoundTightly)
