@@ -20,6 +20,13 @@
 /* tunable: the pressures an MS5837-30BA can report (absolute). */
 #define DEPTH_MIN_PA 50000.0
 #define DEPTH_MAX_PA 3000000.0
+/* tunable: what an MS5611-class hull barometer can report (its datasheet's 10..1200 mbar, with
+ * margin for a BMP388's 1250 hPa) and its operating temperatures; beyond them a sample is
+ * garbage, not a reading. */
+#define HULL_MIN_PA 10000.0
+#define HULL_MAX_PA 130000.0
+#define HULL_MIN_C -40.0
+#define HULL_MAX_C 125.0
 /* tunable: time at the surface before a critical battery disarms. */
 #define SURFACED_DISARM_S 2.0
 /* tunable: the battery failsafes judge the pack's voltage low-passed over this time constant:
@@ -181,6 +188,12 @@ int control_request_mode(struct control *c, enum control_mode to, const char **w
 			w = "battery critical";
 			goto refuse;
 		}
+		/* What would raise hull_pressure or hull_temp the moment it armed (NaN: unread). */
+		if (c->hull_pressure_pa > c->cfg->failsafe.hull_pressure_max_pa ||
+		    c->hull_temp_c > c->cfg->failsafe.hull_temp_limit_c) {
+			w = c->hull_temp_c > c->cfg->failsafe.hull_temp_limit_c ? "hull too hot" : "hull pressure high";
+			goto refuse;
+		}
 	}
 	if ((w = failsafe_forbids(c, to)))
 		goto refuse;
@@ -293,10 +306,42 @@ static void sensors_depth(struct control *c, uint64_t now_us)
 		c->depth_ok_us = c->depth_change_us; /* stuck: untrustworthy since it stopped changing */
 }
 
+/* The hull's air, taken once per new sample (the barometer converts at about 10 Hz).  A bad
+ * sample is counted and leaves the last valid one in place; the hull_sensor failsafe warns
+ * when none has been valid and new for hull_timeout_s. */
+static void sensors_hull(struct control *c, uint64_t now_us)
+{
+	struct hal_hull_sample h;
+	int rc = hal_hull_read(&c->hal->hull, &h);
+	if (rc == 0 && h.seq != c->hull_seq) {
+		c->hull_seq = h.seq;
+		c->hull_bad = !isfinite(h.pressure_pa) || h.pressure_pa < HULL_MIN_PA || h.pressure_pa > HULL_MAX_PA ||
+			      !isfinite(h.temperature_c) || h.temperature_c < HULL_MIN_C || h.temperature_c > HULL_MAX_C;
+		if (c->hull_bad) {
+			c->count.hull_rejected++;
+		} else {
+			c->hull_pressure_pa = h.pressure_pa;
+			c->hull_temp_c = h.temperature_c;
+			c->hull_seq_us = now_us;
+			c->hull_valid = true;
+		}
+	} else if (rc != 0 && rc != -EAGAIN) {
+		c->count.hull_errors++;
+		c->hull_bad = true; /* until a new sample passes */
+	}
+	c->hull_ok = c->hull_valid && !c->hull_bad &&
+		     (double)(now_us - c->hull_seq_us) <= c->cfg->failsafe.hull_timeout_s * 1e6;
+	if (c->hull_ok)
+		c->hull_ok_us = now_us;
+	else if (c->hull_valid && !c->hull_bad)
+		c->hull_ok_us = c->hull_seq_us; /* stale: untrustworthy since its last new sample */
+}
+
 static void job_sensors(struct control *c, uint64_t now_us)
 {
 	sensors_imu(c, now_us);
 	sensors_depth(c, now_us);
+	sensors_hull(c, now_us);
 	double tmax = -INFINITY;
 	for (unsigned i = 0; i < DB_LEGS; i++) {
 		struct hal_motor_state m;
@@ -394,6 +439,10 @@ static void job_safety(struct control *c, uint64_t now_us)
 		.roll_rad = c->roll_rad,
 		.pitch_rad = c->pitch_rad,
 		.overrun_alarm = c->loop && overrun_detector_alarm(&c->loop->overrun),
+		.hull_ok = c->hull_ok,
+		.hull_ok_us = c->hull_ok_us,
+		.hull_pressure_pa = c->hull_pressure_pa,
+		.hull_temp_c = c->hull_temp_c,
 	};
 	memcpy(in.drive_ok_us, c->drive_ok_us, sizeof in.drive_ok_us);
 	if (!armed)
@@ -962,6 +1011,7 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 	}
 	c->mode = CONTROL_MODE_BOOT;
 	c->battery_v = NAN;
+	c->hull_pressure_pa = c->hull_temp_c = NAN;
 	for (unsigned i = 0; i < DB_LEGS; i++)
 		(void)hal_motor_disable(&hal->motor, i);
 	return 0;

@@ -35,6 +35,7 @@ struct blackbox;
 struct control_counters {
 	uint64_t ticks;
 	uint64_t imu_errors, imu_rejected, depth_errors, depth_rejected, motor_errors;
+	uint64_t hull_errors, hull_rejected; /* hull sensor: read errors; NaN or out-of-range samples */
 	uint64_t link_dropped_tx;
 	uint64_t commands_refused;
 };
@@ -73,6 +74,13 @@ struct control {
 	double pressure_pa, water_temp_c;
 	double depth_last_pa;
 	uint64_t depth_change_us; /* when the pressure reading last changed value */
+	/* the hull's air: its last valid sample (NaN before the first) and the sensor's health */
+	double hull_pressure_pa, hull_temp_c;
+	bool hull_valid, hull_ok;
+	bool hull_bad;         /* the latest read failed or its sample was rejected */
+	uint64_t hull_ok_us;
+	uint32_t hull_seq;     /* of the last sample taken */
+	uint64_t hull_seq_us;  /* when it was taken */
 	struct hal_motor_state motor[DB_LEGS];
 	uint64_t drive_ok_us[DB_LEGS];
 	double max_drive_temp_c;

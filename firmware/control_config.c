@@ -70,6 +70,13 @@ static const struct db_config_key keys[] = {
 	D("failsafe", "temp_limit_c", failsafe.temp_limit_c, 20, 200, "110", "C, a drive winding: surface"),
 	D("failsafe", "attitude_limit_deg", failsafe.attitude_limit_rad, 10, 180, "70", "deg of roll or pitch"),
 	D("failsafe", "attitude_s", failsafe.attitude_s, 0, 60, "3", "s beyond the limit"),
+	D("failsafe", "hull_pressure_rise_pa", hull_pressure_rise_pa, 1000, 100000, "15000",
+	  "Pa above [water] surface_pressure_pa in the hull: surface"),
+	D("failsafe", "hull_pressure_s", failsafe.hull_pressure_s, 0, 60, "1", "s above the limit"),
+	D("failsafe", "hull_temp_limit_c", failsafe.hull_temp_limit_c, 20, 150, "60", "C, the hull's air: surface"),
+	D("failsafe", "hull_temp_s", failsafe.hull_temp_s, 0, 60, "1", "s above the limit"),
+	D("failsafe", "hull_timeout_s", failsafe.hull_timeout_s, 0.05, 60, "1",
+	  "s without a valid fresh hull sample: warn"),
 	D("failsafe", "clear_s", failsafe.clear_s, 0, 60, "2", "s a trigger must stay false to clear"),
 	{"failsafe", "vision_required", DB_CONFIG_BOOL, OFF(vision_required), 0, 0, 0, "true",
 	 "the vision-lost failsafe applies (false: a ground station flies the robot)"},
@@ -96,6 +103,7 @@ int control_config_load(const char *path, struct control_config *cfg, char *err)
 		cfg->pitch_pid.integral_limit = cfg->yaw_pid.integral_limit = cfg->roll_pid.integral_limit;
 		cfg->failsafe.attitude_limit_rad *= M_PI / 180;
 		cfg->failsafe.command_timeout_s = cfg->command_timeout_s;
+		cfg->failsafe.hull_pressure_max_pa = cfg->surface_pressure_pa + cfg->hull_pressure_rise_pa;
 		if (cfg->failsafe.battery_critical_v > cfg->failsafe.battery_low_v) {
 			snprintf(err, CONTROL_CONFIG_ERR_LEN,
 				 "%s: [failsafe] battery_critical_v: %.2f V is above battery_low_v (%.2f V)", path,

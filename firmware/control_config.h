@@ -38,6 +38,7 @@ struct control_config {
 	double surface_depth_m;      /* shallower than this counts as at the surface */
 	double open_loop_heave;      /* up effort of open-loop surfacing, 0..1 */
 	double drive_temp_warn_c;
+	double hull_pressure_rise_pa; /* the hull_pressure failsafe's limit above surface_pressure_pa */
 	bool vision_required;        /* the vision-lost failsafe applies (off: a GCS flies it) */
 	char gait_file[256];         /* config/gait.ini: the gaits and leg control */
 	struct gait_settings gait;   /* loaded from gait_file */

@@ -24,6 +24,10 @@ const struct failsafe_info failsafe_table[FS_COUNT] = {
 	[FS_ATTITUDE] = {"attitude", FSA_SURFACE, false, "|roll| or |pitch| beyond attitude_limit_deg for attitude_s"},
 	[FS_OVERRUN] = {"overrun", FSA_SURFACE_OPEN_LOOP, false, "overrun_limit missed periods within overrun_window_s"},
 	[FS_KILL] = {"kill", FSA_KILL, true, "kill switch pulled"},
+	[FS_HULL_PRESSURE] = {"hull_pressure", FSA_SURFACE, false,
+			      "hull pressure above surface_pressure_pa + hull_pressure_rise_pa for hull_pressure_s"},
+	[FS_HULL_TEMP] = {"hull_temp", FSA_SURFACE, false, "hull air above hull_temp_limit_c for hull_temp_s"},
+	[FS_HULL_SENSOR] = {"hull_sensor", FSA_WARN, false, "hull sensor invalid or stale for hull_timeout_s"},
 };
 
 const char *failsafe_action_name(enum failsafe_action a)
@@ -84,6 +88,11 @@ static uint32_t triggers(const struct failsafe *f, const struct failsafe_inputs 
 				  (fabs(in->roll_rad) > k->attitude_limit_rad || fabs(in->pitch_rad) > k->attitude_limit_rad));
 	TRIG(FS_OVERRUN, armed && in->overrun_alarm);
 	TRIG(FS_KILL, in->kill);
+	/* The last valid hull sample judges the hull even once the sensor goes stale: a hull that
+	 * was overheating when its sensor died is not trusted to have cooled (NaN: never read). */
+	TRIG(FS_HULL_PRESSURE, armed && in->hull_pressure_pa > k->hull_pressure_max_pa);
+	TRIG(FS_HULL_TEMP, armed && in->hull_temp_c > k->hull_temp_limit_c);
+	TRIG(FS_HULL_SENSOR, armed && !in->hull_ok && older(now, in->hull_ok_us, k->hull_timeout_s));
 #undef TRIG
 	return t;
 }
@@ -95,6 +104,8 @@ static double delay_s(const struct failsafe_config *k, enum failsafe_id id)
 	case FS_BATTERY_LOW: return k->battery_low_s;
 	case FS_BATTERY_CRITICAL: return k->battery_critical_s;
 	case FS_ATTITUDE: return k->attitude_s;
+	case FS_HULL_PRESSURE: return k->hull_pressure_s;
+	case FS_HULL_TEMP: return k->hull_temp_s;
 	default: return 0;
 	}
 }

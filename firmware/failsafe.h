@@ -35,6 +35,10 @@ enum failsafe_id {
 	FS_ATTITUDE,         /* |roll| or |pitch| beyond attitude_limit for attitude_s (crash): surface */
 	FS_OVERRUN,          /* sustained missed periods of the loop: open-loop surfacing */
 	FS_KILL,             /* magnetic kill switch pulled: stop all motors (latched; no surfacing) */
+	/* The hull's own air (hal_hull.h); appended, so the ids the black box recorded stay. */
+	FS_HULL_PRESSURE,    /* hull pressure above hull_pressure_max_pa for hull_pressure_s: surface */
+	FS_HULL_TEMP,        /* hull air above hull_temp_limit_c for hull_temp_s: surface */
+	FS_HULL_SENSOR,      /* no valid fresh hull sample for hull_timeout_s: warn */
 	FS_COUNT
 };
 
@@ -62,6 +66,9 @@ struct failsafe_config {
 	double depth_limit_m;
 	double temp_warn_c, temp_limit_c;
 	double attitude_limit_rad, attitude_s;
+	double hull_pressure_max_pa, hull_pressure_s; /* absolute, Pa: [water] surface_pressure_pa + rise */
+	double hull_temp_limit_c, hull_temp_s;
+	double hull_timeout_s;
 	double clear_s;            /* a trigger false this long clears its failsafe */
 };
 
@@ -84,6 +91,9 @@ struct failsafe_inputs {
 	double max_drive_temp_c;
 	double roll_rad, pitch_rad;
 	bool overrun_alarm;        /* the loop's overrun detector */
+	bool hull_ok;              /* the hull sensor: valid and fresh (the sensors job decides) */
+	uint64_t hull_ok_us;       /* last time it was */
+	double hull_pressure_pa, hull_temp_c; /* its last valid sample; NaN before the first */
 };
 
 struct failsafe_result {

@@ -8,6 +8,9 @@
 /* A state counts as arrived (gait_transition_done) within these. */
 #define DONE_TOL_RAD 1e-3
 #define DONE_TOL_RAD_S 1e-3
+/* Walk: |yaw| above which a still robot turns in place, and below which it stops turning so. */
+#define WALK_SPIN_IN_YAW 0.1
+#define WALK_SPIN_OUT_YAW 0.05
 
 enum source { SRC_ZERO, SRC_WATER, SRC_WALK };
 
@@ -198,6 +201,9 @@ const char *gait_config_check(const struct gait_config *c)
 		return "walk smoothing in [0, min(duty, 1 - duty)]";
 	if (!(c->walk_turn_gain >= 0 && c->walk_turn_gain <= 1))
 		return "walk turn_gain in [0, 1]";
+	if (!(c->walk_spin_gain >= 0 && c->walk_spin_gain <= 2) ||
+	    !(c->walk_spin_below_surge >= 0 && c->walk_spin_below_surge < 1))
+		return "walk: spin_gain in [0, 2], spin_below_surge in [0, 1)";
 	for (unsigned i = 0; i < DB_LEGS; i++)
 		if (!(c->walk_phase[i] >= 0 && c->walk_phase[i] < 1))
 			return "walk phase: cycles in [0, 1)";
@@ -346,18 +352,26 @@ static void walk_shape(const struct gait_config *c, double q, double s, double *
 		walk_ramp(st - sw, dst - dsw, u, w, l, dl_dq, dl_ds);
 }
 
-/* Walk angle and velocity of leg i without its correction. */
+/*
+ * Walk angle and velocity of leg i without its correction.  The turn travelled since a reference
+ * touch-down, unwrapped, is L(frac x) + 2 pi floor(x) at phase x: x = clock + psi running forward,
+ * x = duty - (clock + psi) running backward (side_dir -1), so the angle, base - that, is
+ * continuous in the clock whichever way it runs.
+ */
 static void walk_leg(const struct gait *g, unsigned i, double *angle, double *vel)
 {
 	const struct gait_config *c = &g->cfg;
 	unsigned s = db_leg_side(i) > 0 ? 0 : 1;
-	double q = g->clock + c->walk_phase[i];
-	double turn = q >= 1 ? 1 : 0;
+	const int dir = g->side_dir[s];
+	double x = g->clock + c->walk_phase[i];
+	if (dir < 0)
+		x = c->walk_duty - x; /* in (duty - 2, duty] */
+	double turn = x >= 1 ? 1 : x < 0 ? (x < -1 ? -2 : -1) : 0;
 	double l, dl_dq, dl_ds;
-	walk_shape(c, q - turn, g->sweep_rad[s], &l, &dl_dq, &dl_ds);
+	walk_shape(c, x - turn, g->sweep_rad[s], &l, &dl_dq, &dl_ds);
 	*angle = g->leg[i].walk_base_rad - 2 * M_PI * turn + M_PI / 2 + c->walk_offset_rad +
 		 g->sweep_rad[s] / 2 - l;
-	*vel = -dl_dq * g->clock_rate_hz + (0.5 - dl_ds) * g->sweep_rate_rad_s[s];
+	*vel = -dl_dq * dir * g->clock_rate_hz + (0.5 - dl_ds) * g->sweep_rate_rad_s[s];
 }
 
 /* ---- captures: the gait taking over continues each leg's last angle and velocity ----------- */
@@ -421,6 +435,7 @@ int gait_init(struct gait *g, const struct gait_config *cfg, const double start_
 	g->pending = GAIT_KINDS;
 	g->frequency_hz = cfg->swim.frequency_hz;
 	g->sweep_rad[0] = g->sweep_rad[1] = cfg->walk_sweep_rad;
+	g->side_dir[0] = g->side_dir[1] = 1;
 	for (unsigned i = 0; i < DB_LEGS; i++) {
 		g->side[i] = db_leg_side(i);
 		g->fb[i] = fore_aft(i);
@@ -660,15 +675,51 @@ static bool step_water(struct gait *g, const struct gait_cmd *cmd, double dt)
 	return done;
 }
 
+/* Walk: turn in place or not (with hysteresis), the sides' directions that asks for, and the
+ * clock rate. */
+static double walk_plan(struct gait *g, const struct gait_cmd *cmd, int dir[2])
+{
+	const struct gait_config *c = &g->cfg;
+	const double below = c->walk_spin_below_surge, ayaw = fabs(cmd->yaw), asurge = fabs(cmd->surge);
+	if (g->spinning)
+		g->spinning = asurge <= 1.5 * below && ayaw >= WALK_SPIN_OUT_YAW && c->walk_spin_gain > 0;
+	else
+		g->spinning = asurge < below && ayaw > WALK_SPIN_IN_YAW && c->walk_spin_gain > 0;
+	if (!g->spinning) {
+		dir[0] = dir[1] = 1;
+		return cmd->surge / c->walk_period_s;
+	}
+	dir[0] = cmd->yaw > 0 ? 1 : -1; /* nose right: the left side forward, the right side back */
+	dir[1] = -dir[0];
+	return c->walk_spin_gain * ayaw / c->walk_period_s;
+}
+
 static bool step_walk(struct gait *g, const struct gait_cmd *cmd, double dt)
 {
 	const struct gait_config *c = &g->cfg;
-	double rate_t = cmd->surge / c->walk_period_s;
+	int dir[2];
+	double rate_t = walk_plan(g, cmd, dir);
+	bool turning = dir[0] != g->side_dir[0] || dir[1] != g->side_dir[1];
+	if (turning && g->clock_rate_hz == 0) {
+		/* At rest: the sides that change direction take their legs over like a new gait. */
+		for (unsigned s = 0; s < 2; s++) {
+			if (dir[s] == g->side_dir[s])
+				continue;
+			g->side_dir[s] = dir[s];
+			for (unsigned i = 0; i < DB_LEGS; i++)
+				if (g->leg[i].enabled && (db_leg_side(i) > 0) == (s == 0))
+					capture(g, i, SRC_WALK);
+		}
+		turning = false;
+	}
+	if (turning)
+		rate_t = 0; /* stop the clock first */
 	g->clock_rate_hz = slew(g->clock_rate_hz, rate_t, c->walk_clock_accel_hz_s * dt);
-	bool done = fabs(g->clock_rate_hz - rate_t) < 1e-9;
+	bool done = fabs(g->clock_rate_hz - rate_t) < 1e-9 && !turning;
 	for (unsigned s = 0; s < 2; s++) {
 		double side = s == 0 ? 1 : -1;
-		double want = clamp(c->walk_sweep_rad * (1 + side * c->walk_turn_gain * cmd->yaw) * g->side_comp[s],
+		double yaw = g->spinning ? 0 : cmd->yaw; /* spinning: both sides stride the same */
+		double want = clamp(c->walk_sweep_rad * (1 + side * c->walk_turn_gain * yaw) * g->side_comp[s],
 				    0, c->walk_sweep_max_rad);
 		track2(&g->sweep_rad[s], &g->sweep_rate_rad_s[s], want, c->walk_sweep_rate_rad_s,
 		       c->walk_sweep_accel_rad_s2, c->brake_accel_rad_s2, dt);
@@ -679,7 +730,7 @@ static bool step_walk(struct gait *g, const struct gait_cmd *cmd, double dt)
 	if (turns != 0) {
 		g->clock -= turns;
 		for (unsigned i = 0; i < DB_LEGS; i++)
-			g->leg[i].walk_base_rad -= 2 * M_PI * turns;
+			g->leg[i].walk_base_rad -= 2 * M_PI * turns * g->side_dir[db_leg_side(i) > 0 ? 0 : 1];
 	}
 	for (unsigned i = 0; i < DB_LEGS; i++) {
 		struct gait_leg *l = &g->leg[i];

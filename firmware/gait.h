@@ -45,8 +45,14 @@
  * ramps `smoothing` cycles wide, so the walk's velocity is continuous too.  Alternating tripods:
  * psi = 0 for FL HL MR, 0.5 for ML FR HR.  Turning: the stance sweep per side is
  * sweep * (1 +- turn_gain * yaw) (the left side strides longer for yaw > 0, nose right), slewed.
- * heave, pitch and roll are ignored.  No turning in place (that needs the sides' clocks in
- * opposite senses).
+ * heave, pitch and roll are ignored.  Turning in place (|surge| < spin_below_surge, |yaw| > 0.1;
+ * hysteresis: out above 1.5x that surge or below |yaw| 0.05): the sides run in opposite senses, as
+ * RHex does, at clock rate spin_gain * |yaw| / period_s.  A leg of a side running backward is at
+ * q_r = duty - q (the mirror of its forward phase about the stance centre), so its stance comes
+ * at the same time as its tripod partners' on the other side and sweeps the same arc the other
+ * way, pushing that side backward; it recirculates in the increasing-angle sense.  A side changes
+ * direction only once the clock has slewed to rest; its legs are then captured like a gait
+ * change (a correction that decays within the capture limits), so the change is continuous too.
  *
  * ZERO (leg zeroing, where gait_init starts): each leg moves from its start angle to the rest pose
  * (the nearest turn of it) at most zero speed_rad_s, then gait_zeroed() is true.  A gait_set()
@@ -139,6 +145,8 @@ struct gait_config {
 	double walk_offset_rad;        /* stance centre relative to straight down, + = forward */
 	double walk_smoothing;         /* cycles: width of the speed ramps, <= min(duty, 1 - duty) */
 	double walk_turn_gain;         /* per-side sweep change per unit yaw, fraction */
+	double walk_spin_gain;         /* turning in place: clock rate per unit |yaw|, of 1 / period_s */
+	double walk_spin_below_surge;  /* turn in place while |surge| is below this */
 	double walk_phase[DB_LEGS];    /* psi_i in cycles [0, 1) */
 	double walk_clock_accel_hz_s;  /* clock rate slew */
 	double walk_sweep_rate_rad_s, walk_sweep_accel_rad_s2;
@@ -175,6 +183,8 @@ struct gait {
 	double phase_rad, frequency_hz;   /* master oscillator */
 	double clock, clock_rate_hz;      /* walk clock in cycles [0, 1) and its rate */
 	double sweep_rad[2], sweep_rate_rad_s[2]; /* [0] left, [1] right */
+	int side_dir[2];                  /* walk: +1 a side's legs turn forward (angle decreasing), -1 back */
+	bool spinning;                    /* walk: turning in place (the sides' directions opposite) */
 	double mix_x[DB_LEGS][DB_LEGS], mix_z[DB_LEGS][DB_LEGS]; /* thrust redistribution */
 	double side_comp[2];              /* walk: sweep factor of a side that lost legs */
 	bool mix_identity;                /* all legs enabled: mix_x and mix_z are the identity */

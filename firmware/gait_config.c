@@ -53,6 +53,8 @@ static const struct db_config_key keys[] = {
 	D("walk", "smoothing", gait.walk_smoothing, 0, 0.5, NULL, "cycles"),
 	D("walk", "turn_gain", gait.walk_turn_gain, 0, 1, NULL, "fraction of the sweep per unit yaw"),
 	DS("walk", "phase", gait.walk_phase, 0, 0.999999, NULL, "cycles, " LEGS6),
+	D("walk", "spin_gain", gait.walk_spin_gain, 0, 2, "0.6", "turning in place: clock rate per unit yaw, of 1 / period_s"),
+	D("walk", "spin_below_surge", gait.walk_spin_below_surge, 0, 0.9, "0.15", "turn in place while |surge| is below this"),
 	D("walk", "clock_accel_hz_s", gait.walk_clock_accel_hz_s, 0.01, 100, NULL, "Hz/s"),
 	D("walk", "sweep_rate_rad_s", gait.walk_sweep_rate_rad_s, 0.01, 100, NULL, "rad/s"),
 	D("walk", "sweep_accel_rad_s2", gait.walk_sweep_accel_rad_s2, 0.1, 10000, NULL, "rad/s^2"),

@@ -35,6 +35,9 @@ static void host_on_wake(void *user, uint64_t now_us)
 	f->depth.timestamp_us = now_us;
 	f->depth.pressure_pa = HOST_DEPTH_PA + 2.0 * wobble;
 	f->depth.seq++;
+	f->hull.timestamp_us = now_us;
+	f->hull.pressure_pa = 101325.0 + 2.0 * wobble; /* the hull as sealed, 25 C */
+	f->hull.seq++;
 }
 
 static void host_board_close(struct hal_board *b)

@@ -40,6 +40,8 @@ const KindInfo kinds[kFaultKinds] = {
 	{FaultKind::KillSwitch, "kill_switch", false, false, 0},
 	{FaultKind::Capsize, "capsize", false, true, 20},
 	{FaultKind::ControlStall, "control_stall", false, true, 5},
+	{FaultKind::HullOverheat, "hull_overheat", false, true, 200},
+	{FaultKind::HullPressure, "hull_pressure", false, true, 500},
 };
 
 const KindInfo &info(FaultKind k) { return kinds[static_cast<unsigned>(k)]; }
@@ -70,6 +72,7 @@ constexpr double kMaxHeatW = 10000;            // drive_overheat
 constexpr double kMaxSagOhm = 100;             // battery_sag
 constexpr double kMaxGlitchRad = 1000;         // encoder_glitch offset, either sign
 constexpr double kMaxPressurePa = 1e9;         // pressure_out_of_range, either sign
+constexpr double kMaxGasPaS = 1e5;             // hull_pressure: a bar a second is an explosion
 
 std::string num(double v)
 {
@@ -181,6 +184,15 @@ bool fault_parse(const std::string &text, Fault &out, std::string &why)
 			const FaultKind k = ki->kind;
 			if (k == FaultKind::DriveOverheat && !(f.value > 0 && f.value <= kMaxHeatW)) {
 				why = "drive_overheat value=" + val + ": expected extra heat in W, > 0 and <= " + num(kMaxHeatW);
+				return false;
+			}
+			if (k == FaultKind::HullOverheat && !(f.value > 0 && f.value <= kMaxHeatW)) {
+				why = "hull_overheat value=" + val + ": expected extra heat in W, > 0 and <= " + num(kMaxHeatW);
+				return false;
+			}
+			if (k == FaultKind::HullPressure && !(f.value > 0 && f.value <= kMaxGasPaS)) {
+				why = "hull_pressure value=" + val + ": expected a pressure rise in Pa/s, > 0 and <= " +
+				      num(kMaxGasPaS);
 				return false;
 			}
 			if (k == FaultKind::BatterySag && !(f.value > 0 && f.value <= kMaxSagOhm)) {

@@ -32,6 +32,11 @@
 //   capsize                  value N*m about the body's x axis rolls the robot over while on [20]
 //   control_stall            the control computer stalls: each exchange with it is value ms
 //                            late (the physics runs on with its last commands) [5]
+//   hull_overheat            value W of extra heat into the hull's air while on (a failing
+//                            converter, a hot cell) [200]
+//   hull_pressure            gas released inside the hull while on (a venting cell): its
+//                            pressure rises value Pa/s (at the seal temperature); the gas stays
+//                            after the fault ends, as in a sealed hull [500]
 #ifndef DB_SIM_FAULTS_H
 #define DB_SIM_FAULTS_H
 
@@ -62,8 +67,10 @@ enum class FaultKind {
 	KillSwitch,
 	Capsize,
 	ControlStall,
+	HullOverheat,
+	HullPressure,
 };
-constexpr unsigned kFaultKinds = 16;
+constexpr unsigned kFaultKinds = 18;
 
 struct Fault {
 	double t_s = 0;

@@ -588,7 +588,7 @@ int main(int argc, char **argv)
 		std::fprintf(truth, ",leg_%s_rad", db_leg_name(i));
 	for (unsigned i = 0; i < DB_LEGS; i++)
 		std::fprintf(truth, ",current_%s_a,temp_%s_c", db_leg_name(i), db_leg_name(i));
-	std::fprintf(truth, ",battery_v,submerged\n");
+	std::fprintf(truth, ",battery_v,submerged,hull_pressure_pa,hull_temp_c\n");
 	const uint64_t truth_period_us = (uint64_t)std::llround(1e6 / sc.truth_rate_hz);
 	auto event = [&](uint64_t t_us, const std::string &what) {
 		std::fprintf(events, "%.3f %s\n", t_us * 1e-6, what.c_str());
@@ -754,7 +754,9 @@ int main(int argc, char **argv)
 				LegState l = phys.leg(i);
 				std::fprintf(truth, ",%.17g,%.17g", l.current_a, l.temperature_c);
 			}
-			std::fprintf(truth, ",%.17g,%.17g\n", sensors.battery_voltage(), phys.forces().submerged_fraction);
+			std::fprintf(truth, ",%.17g,%.17g,%.17g,%.17g\n", sensors.battery_voltage(),
+				     phys.forces().submerged_fraction, sensors.hull_air().pressure_pa(),
+				     sensors.hull_air().temperature_c());
 		}
 		if (!o.quiet && t_us % 1000000 == 0) {
 			double fwd[3] = {1, 0, 0}, up[3] = {0, 0, 1}, f[3], u[3];

@@ -269,6 +269,7 @@ struct Leg {
 	// motor
 	double current_a = 0, supply_current_a = 0;
 	double winding_c = 25, case_c = 25;
+	double copper_loss_w = 0;
 	bool tripped = false;
 	DriveFault fault = DriveFault::None;
 	double fault_value = 0;
@@ -546,7 +547,8 @@ void Physics::Impl::step_leg(unsigned i, double dt_s, const LegCommand &cmd, con
 	*moment_body = inv * m_sum;
 
 	// Heat: winding -> case -> ambient (water's temperature; the case cools faster in water).
-	const double heat_w = inv * i2_sum * r_ohm +
+	leg.copper_loss_w = inv * i2_sum * r_ohm;
+	const double heat_w = leg.copper_loss_w +
 			      (leg.fault == DriveFault::Overheat && !leg.tripped ? leg.fault_value : 0.0);
 	const double q_wc = (leg.winding_c - leg.case_c) / rb.motor_winding_case_k_w;
 	const double g_ca = frac / rb.motor_case_water_k_w + (1 - frac) / rb.motor_case_air_k_w;
@@ -769,6 +771,7 @@ LegState Physics::leg(unsigned i) const
 	out.supply_current_a = l.supply_current_a;
 	out.temperature_c = l.winding_c;
 	out.case_temperature_c = l.case_c;
+	out.copper_loss_w = l.copper_loss_w;
 	out.faulted = l.tripped || l.fault == DriveFault::Dead;
 	out.in_contact = l.in_contact;
 	out.contact_torque_n_m = l.contact_torque_n_m;

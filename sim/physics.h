@@ -41,6 +41,7 @@ struct LegState {
 	// added: ground load on the flipper about the hip (sign as torque_n_m), and the case temperature
 	double contact_torque_n_m = 0;
 	double case_temperature_c = 25;
+	double copper_loss_w = 0;      // I^2 R(T) in the winding over the last step (no fault heat), W
 };
 
 // Faults a drive can be given (scripted by the scenario, sim/faults.h).

@@ -70,6 +70,21 @@ const db_config_key keys[] = {
 	D("gps", "reacquire_s", gps.reacquire_s, 0, 600, "3", "s above water before a fix"),
 	D("gps", "datum_lat_deg", gps.datum_lat_deg, -89, 89, "13.19", "world origin, deg"),
 	D("gps", "datum_lon_deg", gps.datum_lon_deg, -180, 180, "-59.64", "world origin, deg"),
+
+	RATE("hull", hull.timing, 1, "10"),
+	LATENCY("hull", hull.timing, "20"),
+	D("hull", "noise_pa", hull.noise_pa, 0, 1e4, "2", "1-sigma, Pa"),
+	D("hull", "resolution_pa", hull.resolution_pa, 0, 1e4, "1", "output quantum, Pa"),
+	D("hull", "full_scale_pa", hull.full_scale_pa, 5e4, 1e7, "120000", "saturation, Pa absolute"),
+	D("hull", "temperature_noise_c", hull.temperature_noise_c, 0, 10, "0.01", "1-sigma, C"),
+	D("hull", "seal_pressure_pa", hull.seal_pressure_pa, -1, 2e5, "-1", "Pa; -1: the world's atmospheric"),
+	D("hull", "seal_temperature_c", hull.seal_temperature_c, -20, 60, "25", "C"),
+	D("hull", "air_volume_l", hull.air_volume_l, 0.1, 1000, "10", "L"),
+	D("hull", "heat_capacity_j_k", hull.heat_capacity_j_k, 1, 1e6, "600", "J/K"),
+	D("hull", "water_k_w", hull.water_k_w, 0.001, 100, "0.5", "K/W"),
+	D("hull", "electronics_heat_w", hull.electronics_heat_w, 0, 10000, "40", "W"),
+	D("hull", "motor_heat_fraction", hull.motor_heat_fraction, 0, 1, "0.5", "of the drives' copper loss"),
+	D("hull", "leak_ingress_ml_s", hull.leak_ingress_ml_s, 0, 1e5, "5", "mL/s while the leak fault is on"),
 };
 constexpr size_t kKeys = sizeof keys / sizeof keys[0];
 
@@ -121,6 +136,8 @@ SensorConfig sensor_config_ideal()
 	c.encoder.counts_per_rev = 0;
 	c.encoder.velocity_noise_rad_s = 0;
 	c.motor.current_noise_a = c.motor.temperature_noise_c = 0;
+	c.hull.timing.latency_ms = 0;
+	c.hull.noise_pa = c.hull.resolution_pa = c.hull.temperature_noise_c = 0;
 	return c;
 }
 
@@ -164,7 +181,7 @@ bool sensor_config_check(const SensorConfig &c, std::string &err)
 {
 	return check_timing("imu", c.imu.timing, err) && check_timing("pressure", c.pressure.timing, err) &&
 	       check_timing("encoder", c.encoder.timing, err) && check_timing("battery", c.battery.timing, err) &&
-	       check_timing("gps", c.gps.timing, err);
+	       check_timing("gps", c.gps.timing, err) && check_timing("hull", c.hull.timing, err);
 }
 
 } // namespace db::sim

@@ -86,6 +86,23 @@ struct GpsConfig {
 	double datum_lon_deg;
 };
 
+// The barometer inside the hull and the hull's air it measures (hull.h has the model).
+struct HullConfig {
+	SensorTiming timing;            // the barometer's conversions
+	double noise_pa;                // 1-sigma
+	double resolution_pa;           // output quantum (0: none)
+	double full_scale_pa;           // the reading saturates here (MS5611: 1200 mbar)
+	double temperature_noise_c;     // 1-sigma
+	double seal_pressure_pa;        // the air when the hull was closed; < 0: the world's atmospheric
+	double seal_temperature_c;      // ... and its temperature, where the run starts
+	double air_volume_l;            // free air inside the sealed hull
+	double heat_capacity_j_k;       // the air and what warms with it (boards, frame), lumped
+	double water_k_w;               // thermal resistance from that node to the water, K/W
+	double electronics_heat_w;      // computers, sensors, camera: always
+	double motor_heat_fraction;     // of the drives' copper loss I^2 R that warms the air
+	double leak_ingress_ml_s;       // water entering while the leak fault is on
+};
+
 struct SensorConfig {
 	ImuConfig imu;
 	PressureConfig pressure;
@@ -94,13 +111,15 @@ struct SensorConfig {
 	BatteryConfig battery;
 	LeakConfig leak;
 	GpsConfig gps;
+	HullConfig hull;
 };
 
 // The table's defaults (the values config/sim-sensors.ini ships with).
 SensorConfig sensor_config_defaults();
 // The ideal sensors the first physics tests assume: the robot file's IMU and pressure rates and
-// noise, and otherwise no bias, no latency, no quantisation, no orientation or temperature noise;
-// battery, leak and GPS as the defaults.
+// noise, and otherwise no bias, no latency, no quantisation, no orientation or temperature noise
+// (the hull's barometer likewise: no noise, quantum or latency); battery, leak, GPS and the hull's
+// air as the defaults.
 SensorConfig sensor_config_ideal();
 // Load path and resolve it against robot (its [sensors] rates and noise where a key says -1);
 // false with err = "path:line: [section] key: why (help)" (or "path: [section] key: why") on any

@@ -11,6 +11,7 @@
 //   drives:   per leg in order FL..HR: angle, velocity, current, temperature, glitch (1 uniform)
 //   battery:  voltage
 //   GPS:      north, east, up (only for a sample with a fix)
+// and from the hull's own generator: pressure, temperature.
 #include "sensors.h"
 
 #include <cassert>
@@ -26,6 +27,18 @@ constexpr double kMetresPerDegLat = 111320.0; // spherical Earth, adequate over 
 
 uint64_t period_us(double rate_hz) { return static_cast<uint64_t>(std::llround(1e6 / rate_hz)); }
 uint64_t latency_us(const SensorTiming &t) { return static_cast<uint64_t>(std::llround(t.latency_ms * 1e3)); }
+
+// tunable: what sets the hull's generator apart from the other sensors' ("hull").
+constexpr uint64_t kHullSeedMix = 0x68756c6cull;
+
+double gauss_from(std::mt19937_64 &rng, double sigma)
+{
+	// normal_distribution requires sigma > 0; a noiseless sensor draws nothing.
+	if (!(sigma > 0))
+		return 0.0;
+	std::normal_distribution<double> n(0.0, sigma);
+	return n(rng);
+}
 
 SensorConfig resolved(SensorConfig c, const db_robot &robot)
 {
@@ -96,12 +109,15 @@ Sensors::Sensors(const db_robot &robot, const World &world, uint64_t seed)
 
 Sensors::Sensors(const db_robot &robot, const World &world, const SensorConfig &config, uint64_t seed)
 	: robot_(robot), c_(resolved(config, robot)), water_(world.water), rng_(seed), battery_(c_.battery),
+	  hull_air_(c_.hull, c_.hull.seal_pressure_pa < 0 ? world.water.atmospheric_pa : c_.hull.seal_pressure_pa),
+	  hull_rng_(seed ^ kHullSeedMix),
 	  imu_period_us_(period_us(c_.imu.timing.rate_hz)), depth_period_us_(period_us(c_.pressure.timing.rate_hz)),
 	  motor_period_us_(period_us(c_.encoder.timing.rate_hz)),
 	  battery_period_us_(period_us(c_.battery.timing.rate_hz)), gps_period_us_(period_us(c_.gps.timing.rate_hz)),
 	  imu_latency_us_(latency_us(c_.imu.timing)), depth_latency_us_(latency_us(c_.pressure.timing)),
 	  motor_latency_us_(latency_us(c_.encoder.timing)), battery_latency_us_(latency_us(c_.battery.timing)),
-	  gps_latency_us_(latency_us(c_.gps.timing))
+	  gps_latency_us_(latency_us(c_.gps.timing)), hull_period_us_(period_us(c_.hull.timing.rate_hz)),
+	  hull_latency_us_(latency_us(c_.hull.timing))
 {
 	for (int i = 0; i < 3; i++)
 		gyro_bias_rad_s_[i] = c_.imu.gyro_bias_rad_s[i];
@@ -109,14 +125,7 @@ Sensors::Sensors(const db_robot &robot, const World &world, const SensorConfig &
 	battery_meas_v_ = battery_.terminal_v(); // the ADC read something before the simulation began
 }
 
-double Sensors::gauss(double sigma)
-{
-	// normal_distribution requires sigma > 0; a noiseless sensor draws nothing.
-	if (!(sigma > 0))
-		return 0.0;
-	std::normal_distribution<double> n(0.0, sigma);
-	return n(rng_);
-}
+double Sensors::gauss(double sigma) { return gauss_from(rng_, sigma); }
 
 double Sensors::uniform() { return static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
 
@@ -169,6 +178,8 @@ void Sensors::set_fault(FaultKind kind, bool active, int leg, double value)
 		break;
 	case FaultKind::BatterySag: battery_.set_extra_resistance_ohm(active ? value : 0); break;
 	case FaultKind::KillSwitch: kill_on_ = active; break;
+	case FaultKind::HullOverheat: hull_extra_heat_w_ = active ? value : 0; break;
+	case FaultKind::HullPressure: hull_gas_pa_s_ = active ? value : 0; break;
 	case FaultKind::Capsize:
 	case FaultKind::ControlStall: break;
 	case FaultKind::DriveStuck:
@@ -338,17 +349,38 @@ void Sensors::sample_gps(uint64_t t_us, const Physics &p)
 	gps_ring_.push(t_us + gps_latency_us_, g);
 }
 
+void Sensors::sample_hull(uint64_t t_us)
+{
+	const HullConfig &h = c_.hull;
+	double pa = hull_air_.pressure_pa() + gauss_from(hull_rng_, h.noise_pa);
+	if (h.resolution_pa > 0)
+		pa = std::round(pa / h.resolution_pa) * h.resolution_pa;
+	hal_hull_sample m{};
+	m.pressure_pa = pa < 0 ? 0 : pa > h.full_scale_pa ? h.full_scale_pa : pa;
+	m.temperature_c = hull_air_.temperature_c() + gauss_from(hull_rng_, h.temperature_noise_c);
+	m.timestamp_us = t_us;
+	m.seq = ++hull_seq_;
+	hull_ring_.push(t_us + hull_latency_us_, m);
+}
+
 void Sensors::update(uint64_t t_us, const Physics &p)
 {
 	const double dt_s = started_ && t_us > last_t_us_ ? (t_us - last_t_us_) * 1e-6 : 0.0;
 	started_ = true;
 	last_t_us_ = t_us;
 
-	// Continuous state, every call: the battery, the leak probe, the GPS antenna's wetting.
+	// Continuous state, every call: the battery, the hull's air, the leak probe, the GPS
+	// antenna's wetting.
 	double load_a = c_.battery.hotel_current_a + extra_load_a_;
-	for (unsigned i = 0; i < DB_LEGS; i++)
-		load_a += p.leg(i).supply_current_a;
+	double hull_heat_w = c_.hull.electronics_heat_w + hull_extra_heat_w_;
+	for (unsigned i = 0; i < DB_LEGS; i++) {
+		const LegState l = p.leg(i);
+		load_a += l.supply_current_a;
+		hull_heat_w += c_.hull.motor_heat_fraction * l.copper_loss_w;
+	}
 	battery_.step(dt_s, load_a);
+	hull_air_.step(dt_s, hull_heat_w, water_.temperature_c, leak_on_ ? c_.hull.leak_ingress_ml_s * 1e-6 : 0.0);
+	hull_air_.add_gas_pa(hull_gas_pa_s_ * dt_s);
 	if (leak_on_ && leak_since_us_ == kNever)
 		leak_since_us_ = t_us;
 	leak_wet_ = leak_on_ && t_us - leak_since_us_ >= static_cast<uint64_t>(std::llround(c_.leak.delay_ms * 1e3));
@@ -383,6 +415,10 @@ void Sensors::update(uint64_t t_us, const Physics &p)
 		sample_gps(t_us, p);
 		move_time(t_us, gps_period_us_, next_gps_us_);
 	}
+	if (t_us >= next_hull_us_) {
+		sample_hull(t_us);
+		move_time(t_us, hull_period_us_, next_hull_us_);
+	}
 
 	// What has waited out its latency.
 	ImuSample is;
@@ -401,6 +437,8 @@ void Sensors::update(uint64_t t_us, const Physics &p)
 		motor_ring_[i].pop_visible(t_us, motor_[i]);
 	battery_ring_.pop_visible(t_us, battery_meas_v_);
 	gps_ring_.pop_visible(t_us, gps_);
+	if (hull_ring_.pop_visible(t_us, hull_))
+		hull_status_ = 0;
 }
 
 void Sensors::fill(sim_wire_step &step, const bool drive_enabled[DB_LEGS]) const
@@ -420,6 +458,8 @@ void Sensors::fill(sim_wire_step &step, const bool drive_enabled[DB_LEGS]) const
 	step.gpio[HAL_GPIO_KILL] = kill_on_ ? 1 : 0;
 	step.gps = gps_;
 	step.battery_v = battery_meas_v_;
+	step.hull = hull_;
+	step.hull_status = hull_status_;
 }
 
 } // namespace db::sim

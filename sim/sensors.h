@@ -3,8 +3,9 @@
 // Simulated sensors: sample the physics at each sensor's rate with noise, bias, quantisation and
 // latency from config/sim-sensors.ini (sensor_config.h), in the real sensors' own conventions
 // (IMU in FRD/NED like a MicroStrain; pressure like an MS5837-30BA; leg drives like CiA 402
-// drives with an absolute encoder at the leg), plus the battery, the leak probe and the GPS, and
-// the sensor faults the scenario scripts (faults.h).
+// drives with an absolute encoder at the leg), plus the battery, the leak probe, the GPS and the
+// barometer inside the hull with the hull's air it measures (hull.h), and the sensor faults the
+// scenario scripts (faults.h).
 //
 // Timing: each sensor measures at t = k * period (from t = 0; a step that jumps past a due time
 // skips it rather than bursting) and the control stack sees that measurement from t + latency on.
@@ -13,8 +14,9 @@
 //
 // Deterministic: one mt19937_64 seeded by the caller, drawn in a fixed order within an update
 // (IMU, pressure, the six drives in leg order, battery, GPS), and only for a noise that is not
-// zero or a fault that needs random values.  Same seed, config, physics and fault script: the
-// same samples, bit for bit.  No allocation after construction.
+// zero or a fault that needs random values.  The hull's barometer draws from a second generator
+// of its own, so adding it left every other sensor's samples as they were.  Same seed, config,
+// physics and fault script: the same samples, bit for bit.  No allocation after construction.
 #ifndef DB_SIM_SENSORS_H
 #define DB_SIM_SENSORS_H
 
@@ -24,8 +26,10 @@
 
 #include "db_robot.h"
 #include "faults.h"
+#include "hull.h"
 #include "hal_depth.h"
 #include "hal_gps.h"
+#include "hal_hull.h"
 #include "hal_imu.h"
 #include "hal_motor.h"
 #include "hal_sim_wire.h"
@@ -130,16 +134,23 @@ public:
 	const Battery &battery() const { return battery_; }
 	// Extra battery load besides the drives and the hotel load (a payload; tests), A.
 	void set_extra_load_a(double a) { extra_load_a_ = a; }
+	// The hull's barometer as the control stack sees it (latency applied): 0, or -EAGAIN before
+	// its first conversion.  Beyond full scale it reads full scale, as the chip does.
+	const hal_hull_sample &hull() const { return hull_; }
+	int hull_status() const { return hull_status_; }
+	// The hull's air now (truth), which Sensors integrates each update.
+	const HullAir &hull_air() const { return hull_air_; }
 
 	// Switch a sensor fault on or off (FaultSchedule::apply does; tests may).  leg for
-	// DriveDead and EncoderGlitch; value as faults.h lists.  DriveStuck, DriveOverheat,
+	// DriveDead and EncoderGlitch; value as faults.h lists (HullOverheat and HullPressure act on
+	// the hull's air; Leak also lets water into it).  DriveStuck, DriveOverheat,
 	// LinkCut and VisionKill do not concern the sensors and are ignored.
 	void set_fault(FaultKind kind, bool active, int leg, double value);
 
 	// Write every sensor field of a STEP: imu + imu_status, depth + depth_status, motor[6]
 	// (status DISABLED for a drive !drive_enabled[i] unless it is in FAULT), gpio[HAL_GPIO_LEAK]
 	// and gpio[HAL_GPIO_KILL] (0: the kill switch is in place; the outputs are the control
-	// stack's and left alone), gps, battery_v.  Leaves h, time_us and records to the caller.
+	// stack's and left alone), gps, battery_v, hull + hull_status.  Leaves h, time_us and records to the caller.
 	void fill(sim_wire_step &step, const bool drive_enabled[DB_LEGS]) const;
 
 	const SensorConfig &config() const { return c_; }
@@ -159,16 +170,21 @@ private:
 	void sample_depth(uint64_t t_us, const Physics &p);
 	void sample_motors(uint64_t t_us, const Physics &p);
 	void sample_gps(uint64_t t_us, const Physics &p);
+	void sample_hull(uint64_t t_us);
 
 	db_robot robot_;
 	SensorConfig c_;
 	Water water_;
 	std::mt19937_64 rng_;
 	Battery battery_;
+	HullAir hull_air_;
+	std::mt19937_64 hull_rng_;
 
 	uint64_t imu_period_us_, depth_period_us_, motor_period_us_, battery_period_us_, gps_period_us_;
 	uint64_t imu_latency_us_, depth_latency_us_, motor_latency_us_, battery_latency_us_, gps_latency_us_;
 	uint64_t next_imu_us_ = 0, next_depth_us_ = 0, next_motor_us_ = 0, next_battery_us_ = 0, next_gps_us_ = 0;
+	uint64_t hull_period_us_, hull_latency_us_, next_hull_us_ = 0;
+	uint32_t hull_seq_ = 0;
 	bool started_ = false;
 	uint64_t last_t_us_ = 0;
 
@@ -193,6 +209,8 @@ private:
 	bool drive_dead_[DB_LEGS] = {};
 	bool encoder_glitch_[DB_LEGS] = {};
 	double encoder_glitch_rad_[DB_LEGS] = {};
+	double hull_extra_heat_w_ = 0;  // hull_overheat
+	double hull_gas_pa_s_ = 0;      // hull_pressure
 
 	// latency rings
 	SampleRing<ImuSample> imu_ring_;
@@ -200,6 +218,7 @@ private:
 	SampleRing<hal_motor_state> motor_ring_[DB_LEGS];
 	SampleRing<double> battery_ring_;
 	SampleRing<hal_gps_fix> gps_ring_;
+	SampleRing<hal_hull_sample> hull_ring_;
 
 	// what the control stack sees
 	hal_imu_sample imu_{};
@@ -210,6 +229,8 @@ private:
 	hal_gps_fix gps_{};
 	bool leak_wet_ = false;
 	double battery_meas_v_;
+	hal_hull_sample hull_{};
+	int hull_status_ = -EAGAIN;
 };
 
 } // namespace db::sim

@@ -22,19 +22,23 @@
 #   control.instructions_per_tick_all  all of control_tick, those jobs included
 #   control.instructions_per_tick.JOB  each job's own share (inclusive), per tick
 #
-# cyclictest and the control stack alternate in ROUNDS short runs each, and each side's
-# histograms (1 us buckets up to 10 ms) are pooled, so slow drifts of this noisy VM hit both
-# alike; p99 is the nearest rank of the pooled histogram, computed the same way for both.
+# cyclictest and the control stack alternate in ROUNDS runs of 1 s each (ABBA order, so slow
+# drifts of this noisy VM hit both alike).  Each latency figure is the median over the rounds of
+# that round's p99 (nearest rank of its 1 us histogram), computed the same way for both sides:
+# on this VM a hypervisor stall of tens of ms now and then fills a whole round's 1 % tail, and
+# whichever side it happens to hit decides a pooled p99 (identical cyclictest runs differ by
+# 5x); the median over rounds is the p99 of a typical second.  The pooled p99 over all rounds is
+# reported too (*_pooled_us, and its ratio), so nothing is hidden.
 # As root both run SCHED_FIFO at PRIO with locked memory; otherwise at normal priority, and the
 # script says so.  Nothing passes or fails on a number.
 #
 # Usage: tools/bench-rt.sh BUILD_DIR RESULTS   (appends JSON lines to RESULTS)
-# Environment: BENCH_RT_SECONDS (per figure, default 20), BENCH_RT_ROUNDS (default 5),
+# Environment: BENCH_RT_SECONDS (per figure, default 20), BENCH_RT_ROUNDS (default 20),
 #              BENCH_RT_PRIO (default 80), BENCH_RT_CPU (default: the last CPU),
 #              BENCH_FLOOD_RATE (default 50000), BENCH_CALLGRIND_TICKS (default 20000)
 set -euo pipefail
 build=${1:?usage: tools/bench-rt.sh BUILD_DIR RESULTS} results=${2:?}
-secs=${BENCH_RT_SECONDS:-20} rounds=${BENCH_RT_ROUNDS:-5}
+secs=${BENCH_RT_SECONDS:-20} rounds=${BENCH_RT_ROUNDS:-20}
 prio=${BENCH_RT_PRIO:-80} rate=${BENCH_FLOOD_RATE:-50000} ticks=${BENCH_CALLGRIND_TICKS:-20000}
 ncpu=$(nproc)
 cpu=${BENCH_RT_CPU:-$((ncpu - 1))}
@@ -81,16 +85,17 @@ time.sleep(3600)' "$port" &
   sleep 0.2
 }
 
-p99() { # NAME FILES...: pooled p99 of cyclictest histograms or --stats-json files, in us
+p99() { # NAME FILES...: "MEDIAN POOLED": the median over the files (rounds) of each one's p99, and
+        # the p99 of their pooled histograms; cyclictest histograms or --stats-json files, in us
   python3 - "$@" <<'PY'
-import json, math, re, sys
-hist, over = {}, 0
-for path in sys.argv[2:]:
+import json, math, re, statistics, sys
+
+def histogram(path):
+    hist, over = {}, 0
     text = open(path).read()
     if text.lstrip().startswith("{"):
-        d = json.loads(text)
-        h = d["wake_latency_us_histogram"]
-        over += h["overflow"]
+        h = json.loads(text)["wake_latency_us_histogram"]
+        over = h["overflow"]
         for v, c in h["counts"]:
             hist[v] = hist.get(v, 0) + c
     else:
@@ -102,16 +107,29 @@ for path in sys.argv[2:]:
                 v, c = line.split()[:2]
                 if int(c):
                     hist[int(v)] = hist.get(int(v), 0) + int(c)
-n = sum(hist.values()) + over
-if n == 0:
-    sys.exit("bench-rt: %s: no samples" % sys.argv[1])
-rank, seen = math.ceil(0.99 * n), 0
-for v in sorted(hist):
-    seen += hist[v]
-    if seen >= rank:
-        print(v); break
-else:
-    print(10000)  # in the overflow: at least 10 ms
+    return hist, over
+
+def p99(hist, over):
+    n = sum(hist.values()) + over
+    if n == 0:
+        sys.exit("bench-rt: %s: no samples" % sys.argv[1])
+    rank, seen = math.ceil(0.99 * n), 0
+    for v in sorted(hist):
+        seen += hist[v]
+        if seen >= rank:
+            return v
+    return 10000  # in the overflow: at least 10 ms
+
+rounds, pooled, pooled_over = [], {}, 0
+for path in sys.argv[2:]:
+    if path.endswith(".err"):
+        continue
+    h, o = histogram(path)
+    rounds.append(p99(h, o))
+    for v, c in h.items():
+        pooled[v] = pooled.get(v, 0) + c
+    pooled_over += o
+print(statistics.median(rounds), p99(pooled, pooled_over))
 PY
 }
 
@@ -132,11 +150,15 @@ PY
 
 if [[ $have_cyclictest -eq 1 ]]; then
   log "latency: $rounds x (${round_s} s cyclictest, ${round_s} s divebuddy-control), period 1000 us, priority $prio, CPU $cpu"
-  for i in $(seq "$rounds"); do ct "$tmp/ct.$i"; ctl "$tmp/ctl.$i.json"; done
-  ct_p99=$(p99 cyclictest "$tmp"/ct.[0-9]*)
-  ctl_p99=$(p99 control "$tmp"/ctl.[0-9]*.json)
+  for i in $(seq "$rounds"); do # ABBA: neither side always runs first
+    if (( i % 2 )); then ct "$tmp/ct.$i"; ctl "$tmp/ctl.$i.json"; else ctl "$tmp/ctl.$i.json"; ct "$tmp/ct.$i"; fi
+  done
+  read -r ct_p99 ct_pool < <(p99 cyclictest "$tmp"/ct.[0-9]*)
+  read -r ctl_p99 ctl_pool < <(p99 control "$tmp"/ctl.[0-9]*.json)
   emit cyclictest.latency_p99_us "$ct_p99" us
   emit control.latency_p99_us "$ctl_p99" us "$ct_p99"
+  emit cyclictest.latency_p99_pooled_us "$ct_pool" us
+  emit control.latency_p99_pooled_us "$ctl_pool" us "$ct_pool"
 
   log "flood: $rate signed datagrams/s to 127.0.0.1:$port from CPU $flood_cpu, same rounds"
   total=$(python3 -c "print(2 * $rounds * $round_s + $rounds * 2 + 5)")
@@ -146,14 +168,17 @@ if [[ $have_cyclictest -eq 1 ]]; then
   pids+=("$flood_pid")
   sleep 0.3
   for i in $(seq "$rounds"); do
+    (( i % 2 )) || ctl "$tmp/fctl.$i.json"
     sink; ct "$tmp/fct.$i"; kill "$sink_pid"; wait "$sink_pid" 2>/dev/null || true
-    ctl "$tmp/fctl.$i.json"
+    (( i % 2 )) && ctl "$tmp/fctl.$i.json"
   done
   kill -INT "$flood_pid" 2>/dev/null || true; wait "$flood_pid" || true
-  fct_p99=$(p99 cyclictest-flood "$tmp"/fct.[0-9]*)
-  fctl_p99=$(p99 control-flood "$tmp"/fctl.[0-9]*.json)
+  read -r fct_p99 fct_pool < <(p99 cyclictest-flood "$tmp"/fct.[0-9]*)
+  read -r fctl_p99 fctl_pool < <(p99 control-flood "$tmp"/fctl.[0-9]*.json)
   emit cyclictest.flood_latency_p99_us "$fct_p99" us
   emit control.flood_latency_p99_us "$fctl_p99" us "$fct_p99"
+  emit cyclictest.flood_latency_p99_pooled_us "$fct_pool" us
+  emit control.flood_latency_p99_pooled_us "$fctl_pool" us "$fct_pool"
   python3 - "$tmp/flood.json" "$tmp"/fctl.[0-9]*.json >> "$results" <<'PY'
 import json, sys
 f = json.load(open(sys.argv[1]))

@@ -13,6 +13,7 @@ debs=(
   libinih-dev libode-dev libopencv-dev libopencv-contrib-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev rt-tests valgrind
+  libgpiod-dev libgps-dev gpsd
 )
 
 missing=()

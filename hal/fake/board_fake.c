@@ -24,12 +24,15 @@ int hal_fake_open(const struct hal_board_config *cfg, struct hal_board *b, char 
 	f->depth_rc = -EAGAIN;
 	f->power.battery_v = 16.4; /* a charged 4S pack at rest */
 	f->power.current_a = 2.5;
+	/* the hull as sealed on deck; seq 1: a test that runs armed advances it (a stale sample warns) */
+	f->hull = (struct hal_hull_sample){.pressure_pa = 101325, .temperature_c = 25, .seq = 1};
 	*b = (struct hal_board){
 		.clock = {&fake_clock_ops, f},
 		.motor = {&fake_motor_ops, f},
 		.imu = {&fake_imu_ops, f},
 		.depth = {&fake_depth_ops, f},
 		.power = {&fake_power_ops, f},
+		.hull = {&fake_hull_ops, f},
 		.gpio = {&fake_gpio_ops, f},
 		.display = {&fake_display_ops, f},
 		.console = {&fake_console_ops, f},

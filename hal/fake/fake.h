@@ -11,6 +11,7 @@ extern const struct hal_motor_ops fake_motor_ops;
 extern const struct hal_imu_ops fake_imu_ops;
 extern const struct hal_depth_ops fake_depth_ops;
 extern const struct hal_power_ops fake_power_ops;
+extern const struct hal_hull_ops fake_hull_ops;
 extern const struct hal_gpio_ops fake_gpio_ops;
 extern const struct hal_display_ops fake_display_ops;
 extern const struct hal_console_ops fake_console_ops;

@@ -61,6 +61,17 @@ static int fake_power_read(struct hal_power *p, struct hal_power_sample *s)
 }
 
 const struct hal_power_ops fake_power_ops = {.read = fake_power_read};
+
+static int fake_hull_read(struct hal_hull *h, struct hal_hull_sample *s)
+{
+	struct hal_fake *f = h->priv;
+	if (f->hull_rc)
+		return f->hull_rc;
+	*s = f->hull;
+	return 0;
+}
+
+const struct hal_hull_ops fake_hull_ops = {.read = fake_hull_read};
 const struct hal_depth_ops fake_depth_ops = {.read = fake_depth_read};
 const struct hal_gps_ops fake_gps_ops = {.read = fake_gps_read};
 const struct hal_gpio_ops fake_gpio_ops = {.get = fake_gpio_get, .set = fake_gpio_set};

@@ -12,6 +12,7 @@
 #include "hal_display.h"
 #include "hal_gpio.h"
 #include "hal_gps.h"
+#include "hal_hull.h"
 #include "hal_power.h"
 #include "hal_imu.h"
 #include "hal_link.h"
@@ -31,6 +32,7 @@ struct hal_board {
 	struct hal_console console;
 	struct hal_gps gps;
 	struct hal_power power;
+	struct hal_hull hull;
 	struct hal_link link;
 	void (*close)(struct hal_board *b);
 	void *priv;

@@ -34,6 +34,8 @@ struct hal_fake {
 	int depth_rc;
 	struct hal_power_sample power; /* battery: 16.4 V until a test changes it */
 	int power_rc;
+	struct hal_hull_sample hull;   /* 101325 Pa, 25 C, seq 1 until a test changes it */
+	int hull_rc;
 	struct hal_gps_fix gps;
 	int gps_rc;
 	int gpio[HAL_GPIO_LINES];

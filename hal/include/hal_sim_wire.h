@@ -30,6 +30,7 @@
 #include "hal_display.h"
 #include "hal_gpio.h"
 #include "hal_gps.h"
+#include "hal_hull.h"
 #include "hal_imu.h"
 #include "hal_motor.h"
 
@@ -38,7 +39,7 @@ extern "C" {
 #endif
 
 #define SIM_WIRE_MAGIC 0x44425357u /* "WSBD" */
-#define SIM_WIRE_VERSION 2
+#define SIM_WIRE_VERSION 3
 #define SIM_WIRE_MAX_MSG 16384     /* bytes, any message */
 #define SIM_WIRE_TICK_US 1000      /* the control tick the simulator steps */
 
@@ -98,6 +99,8 @@ struct sim_wire_step {
 	int32_t gpio[HAL_GPIO_LINES];
 	struct hal_gps_fix gps;
 	double battery_v;
+	struct hal_hull_sample hull;
+	int32_t hull_status;  /* 0, -EAGAIN (no conversion yet) or -EIO */
 	uint32_t records;     /* number of records in the tail */
 	uint32_t reserved;
 };

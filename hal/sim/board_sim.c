@@ -28,6 +28,7 @@ int hal_sim_open(const struct hal_board_config *cfg, struct hal_board *b, char *
 		.imu = {&sim_imu_ops, s},
 		.depth = {&sim_depth_ops, s},
 		.power = {&sim_power_ops, s},
+		.hull = {&sim_hull_ops, s},
 		.gpio = {&sim_gpio_ops, s},
 		.display = {&sim_display_ops, s},
 		.console = {&sim_console_ops, s},

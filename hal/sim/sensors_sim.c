@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: Apache-2.0 */
-/* IMU, depth, GPIO and GPS: read from the last STEP (one file: each is a copy of a field). */
+/* IMU, depth, hull, power, GPIO and GPS: read from the last STEP (one file: each is a copy of a field). */
 #include <errno.h>
 
 #include "sim_session.h"
@@ -19,6 +19,15 @@ static int sim_depth_read(struct hal_depth *d, struct hal_depth_sample *out)
 	if (s->step.depth_status)
 		return s->step.depth_status;
 	*out = s->step.depth;
+	return 0;
+}
+
+static int sim_hull_read(struct hal_hull *h, struct hal_hull_sample *out)
+{
+	struct sim_session *s = h->priv;
+	if (s->step.hull_status)
+		return s->step.hull_status;
+	*out = s->step.hull;
 	return 0;
 }
 
@@ -68,5 +77,6 @@ static int sim_power_read(struct hal_power *p, struct hal_power_sample *out)
 const struct hal_power_ops sim_power_ops = {.read = sim_power_read};
 const struct hal_imu_ops sim_imu_ops = {.read = sim_imu_read};
 const struct hal_depth_ops sim_depth_ops = {.read = sim_depth_read};
+const struct hal_hull_ops sim_hull_ops = {.read = sim_hull_read};
 const struct hal_gpio_ops sim_gpio_ops = {.get = sim_gpio_get, .set = sim_gpio_set};
 const struct hal_gps_ops sim_gps_ops = {.read = sim_gps_read};

@@ -52,6 +52,7 @@ extern const struct hal_motor_ops sim_motor_ops;
 extern const struct hal_imu_ops sim_imu_ops;
 extern const struct hal_depth_ops sim_depth_ops;
 extern const struct hal_power_ops sim_power_ops;
+extern const struct hal_hull_ops sim_hull_ops;
 extern const struct hal_gpio_ops sim_gpio_ops;
 extern const struct hal_display_ops sim_display_ops;
 extern const struct hal_console_ops sim_console_ops;

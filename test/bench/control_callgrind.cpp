@@ -100,6 +100,10 @@ int main(int argc, char **argv)
 			f->imu.gyro_rad_s[0] = 1e-3 * wobble;
 			f->imu.accel_m_s2[2] = -9.81 + 1e-2 * wobble;
 		}
+		if (k % 100 == 0) { // the hull's barometer at 10 Hz
+			f->hull.timestamp_us = t;
+			f->hull.seq++;
+		}
 		if (k % depth_every == 0) {
 			f->depth.timestamp_us = t;
 			f->depth.seq++;

@@ -5,6 +5,7 @@
 // A backend that returns -ENOTSUP for an operation skips that check, and says so.
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -46,6 +47,7 @@ protected:
 			f->imu = hal_imu_sample{{1, 0, 0, 0}, {0, 0, 0}, {0, 0, -9.81}, 0, 1};
 			f->depth_rc = 0;
 			f->depth = hal_depth_sample{101325 + 500, 20, 0, 1};
+			f->hull = hal_hull_sample{101325, 25, 0, 1};
 		}
 		open_ = true;
 	}
@@ -136,6 +138,28 @@ TEST_P(HalConformance, DepthReadsAbsolutePressureNearTheSurface)
 	EXPECT_GT(s.pressure_pa, 100000.0);
 	EXPECT_LT(s.pressure_pa, 101325.0 + 997 * 9.81 * 0.5) << "deeper than 0.5 m at rest";
 	EXPECT_GE(s.seq, 1u);
+}
+
+TEST_P(HalConformance, HullReadsTheSealedAirNearTheSurfacePressure)
+{
+	ticks(50);
+	hal_hull_sample s;
+	ASSERT_EQ(hal_hull_read(&b_.hull, &s), 0);
+	EXPECT_NEAR(s.pressure_pa, 101325.0, 2000) << "a hull sealed at the surface, not yet warm";
+	EXPECT_GT(s.temperature_c, 0.0);
+	EXPECT_LT(s.temperature_c, 60.0);
+	EXPECT_GE(s.seq, 1u);
+	uint64_t now;
+	ASSERT_EQ(hal_clock_now(&b_.clock, &now), 0);
+	EXPECT_LE(s.timestamp_us, now) << "measured before it is read";
+	ticks(200);
+	hal_hull_sample later;
+	ASSERT_EQ(hal_hull_read(&b_.hull, &later), 0);
+	EXPECT_GE(later.seq, s.seq) << "seq never goes back";
+	if (later.seq == s.seq)
+		std::printf("[  skip   ] %s: the fake's seq moves only when the test scripts it\n", GetParam().c_str());
+	else
+		EXPECT_GT(later.timestamp_us, s.timestamp_us) << "a new conversion is stamped later";
 }
 
 TEST_P(HalConformance, GpioInputsAreReadOnlyOutputsRoundTrip)

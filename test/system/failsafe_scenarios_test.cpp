@@ -83,7 +83,7 @@ TEST(FailsafeScenarios, EveryFailsafeTheSimulatorCanCauseHasOne)
 	for (const char *want : {"fault-vision-kill", "fault-link-cut", "fault-leak", "fault-drive-dead", "fault-imu",
 				 "fault-depth-sensor", "fault-battery", "fault-overheat", "fault-kill",
 				 "fault-depth-limit", "fault-capsize", "fault-overrun", "fault-pilot-input",
-				 "fault-drives-lost", "fault-gcs-lost"}) {
+				 "fault-drives-lost", "fault-gcs-lost", "fault-hull-pressure", "fault-hull-temp"}) {
 		bool found = false;
 		for (const std::string &f : s)
 			found |= f.find(std::string(want) + ".ini") != std::string::npos;

@@ -294,7 +294,8 @@ TEST(SimScenarios, EveryScriptedFaultSwitchesAtItsTime)
 				 "12.000 fault pressure_out_of_range on", "14.000 fault encoder_glitch leg=FL value=0.5 on",
 				 "16.000 fault drive_dead leg=ML on", "19.000 fault drive_dead leg=ML off",
 				 "20.000 fault drive_stuck leg=HR on", "24.000 fault drive_overheat leg=FR value=60 on",
-				 "29.000 fault battery_sag value=0.5 on", "34.000 fault leak on"})
+				 "29.000 fault battery_sag value=0.5 on", "34.000 fault leak on",
+				 "35.000 fault hull_overheat value=300 on", "37.000 fault hull_pressure value=1000 on"})
 		EXPECT_NE(ev.find(want), std::string::npos) << "missing '" << want << "' in events.log:\n" << ev;
 	// The sag shows in the logged battery voltage (ground truth of the sensor's input).
 	std::string csv = dbtest::slurp(dir.file("truth.csv"));
@@ -309,6 +310,23 @@ TEST(SimScenarios, EveryScriptedFaultSwitchesAtItsTime)
 	}
 	EXPECT_GT(before, 0);
 	EXPECT_LT(during, before) << "battery_sag must lower the voltage";
+	// The hull's air: warmed by hull_overheat, pressed by the leak's water and the vented gas.
+	std::vector<double> hp = column(csv, "hull_pressure_pa"), ht = column(csv, "hull_temp_c");
+	ASSERT_EQ(hp.size(), t.size());
+	ASSERT_EQ(ht.size(), t.size());
+	double p33 = 0, t35 = 0, t37 = 0, p39 = 0;
+	for (size_t i = 0; i < t.size(); i++) {
+		if (t[i] <= 33.0)
+			p33 = hp[i];
+		if (t[i] <= 35.0)
+			t35 = ht[i];
+		if (t[i] <= 37.0)
+			t37 = ht[i];
+		if (t[i] <= 39.0)
+			p39 = hp[i];
+	}
+	EXPECT_GT(t37, t35 + 0.5) << "300 W for 2 s into 600 J/K: +1 K";
+	EXPECT_GT(p39, p33 + 2000) << "2 kPa of gas, the leak's water and the warmer air";
 }
 
 TEST(SimScenarios, BadScenarioLinesNameFileLineAndWhatIsValid)

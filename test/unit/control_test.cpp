@@ -98,6 +98,10 @@ protected:
 				fake_->depth.timestamp_us = t_;
 				fake_->depth.pressure_pa = depth_pa_ + dither; // a micropascal
 			}
+			if (fake_->hull_rc == 0 && live_hull_ && tick_ % 100 == 0) { // the hull's 10 Hz
+				fake_->hull.seq++;
+				fake_->hull.timestamp_us = t_;
+			}
 			ASSERT_EQ(hal_clock_sleep_until(&board_.clock, t_), 0);
 			control_tick(&c_, t_);
 			t_ += c_.period_us;
@@ -290,7 +294,7 @@ protected:
 	uint64_t t_ = 0;
 	unsigned tick_ = 0;
 	double depth_pa_ = 0;
-	bool live_imu_ = true, live_depth_ = true; // false: the sample stops changing
+	bool live_imu_ = true, live_depth_ = true, live_hull_ = true; // false: the sample stops changing
 	std::vector<mavlink_message_t> out_;
 	unsigned sent_ = 0;
 };
@@ -985,6 +989,105 @@ TEST_F(Control, DepthLimitTemperatureAndAttitudeSurface)
 	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within attitude_s";
 	run_s(0.2);
 	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "capsized: surface";
+}
+
+// The hull's own air: a pressure above [water] surface_pressure_pa + hull_pressure_rise_pa, or an
+// air temperature above hull_temp_limit_c, held for its delay, surfaces the robot.  The time
+// bound is the delay plus one tick after the first sample over the limit is read.
+TEST_F(Control, HullPressureSurfacesWithinItsTimeBound)
+{
+	const double limit_pa = cfg_.surface_pressure_pa + cfg_.hull_pressure_rise_pa;
+	EXPECT_EQ(cfg_.failsafe.hull_pressure_max_pa, limit_pa) << "derived from [water] at load";
+	EXPECT_EQ(cfg_.hull_pressure_rise_pa, 15000) << "config/control.ini's default (docs/control.md)";
+	DIVING();
+	fake_->hull.pressure_pa = limit_pa - 200;
+	run_alive(2.0);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "below the limit: warm air, not a leak";
+	// The next hull sample reads over the limit (samples arrive every 100 ticks).
+	fake_->hull.pressure_pa = limit_pa + 200;
+	for (int i = 0; i < 100 && c_.hull_pressure_pa != fake_->hull.pressure_pa; i++)
+		run(1);
+	ASSERT_EQ(c_.hull_pressure_pa, fake_->hull.pressure_pa) << "the new sample was read";
+	const uint64_t over_us = t_ - c_.period_us; // the tick that read it
+	run_s(cfg_.failsafe.hull_pressure_s - 0.002);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within hull_pressure_s";
+	EXPECT_FALSE(c_.fsr.raised & (1u << FS_HULL_PRESSURE));
+	run(3);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "hull_pressure_s + 1 tick after " << over_us;
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_HULL_PRESSURE));
+	EXPECT_EQ(console_lines_with("failsafe hull_pressure: surface"), 1) << console();
+	EXPECT_FALSE(c_.fsr.raised & (1u << FS_HULL_TEMP)) << "the air is 25 C";
+	// Disarmed at the surface with the pressure still high: arming is refused.
+	arm_command(false);
+	run(2);
+	arm_command(true);
+	run(2);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_DISARMED) << console();
+	EXPECT_GE(console_lines_with("hull pressure high"), 1) << console();
+}
+
+TEST_F(Control, HullTemperatureSurfacesWithinItsTimeBound)
+{
+	DIVING();
+	fake_->motor_ideal = false;
+	for (unsigned l = 0; l < DB_LEGS; l++) {
+		fake_->motor[l].status = HAL_MOTOR_ENABLED;
+		fake_->motor[l].temperature_c = 40;
+	}
+	fake_->hull.temperature_c = cfg_.failsafe.hull_temp_limit_c - 0.5;
+	run_alive(2.0);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	fake_->hull.temperature_c = cfg_.failsafe.hull_temp_limit_c + 0.5;
+	for (int i = 0; i < 100 && c_.hull_temp_c != fake_->hull.temperature_c; i++)
+		run(1);
+	ASSERT_EQ(c_.hull_temp_c, fake_->hull.temperature_c) << "the new sample was read";
+	run_s(cfg_.failsafe.hull_temp_s - 0.002);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "within hull_temp_s";
+	run(3);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_HULL_TEMP));
+	EXPECT_FALSE(c_.fsr.raised & (1u << FS_TEMPERATURE)) << "the drives are at 40 C";
+	EXPECT_EQ(console_lines_with("failsafe hull_temp: surface"), 1) << console();
+	// The drives' own failsafe is unchanged: a winding over temp_limit_c, 1 tick.
+	fake_->hull.temperature_c = 30;
+	fake_->motor[DB_LEG_FR].temperature_c = cfg_.failsafe.temp_limit_c + 1;
+	run(2);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_TEMPERATURE));
+}
+
+TEST_F(Control, HullSensorBadOrStaleIsCountedAndWarnedNotActedOn)
+{
+	DIVING();
+	// NaN and out-of-range samples: counted once per sample, the last valid one kept.
+	fake_->hull.pressure_pa = NAN;
+	const uint64_t before = c_.count.hull_rejected;
+	run_alive(0.5);
+	EXPECT_GE(c_.count.hull_rejected - before, 4u);
+	EXPECT_LE(c_.count.hull_rejected - before, 6u) << "one per new sample, not per tick";
+	EXPECT_FALSE(c_.hull_ok);
+	EXPECT_EQ(c_.hull_pressure_pa, 101325.0) << "the last valid sample stays";
+	fake_->hull.pressure_pa = 5e6;
+	run_alive(0.8);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_HULL_SENSOR)) << "invalid for hull_timeout_s: warn";
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "a warning changes nothing";
+	EXPECT_EQ(console_lines_with("failsafe hull_sensor: warn"), 1) << console();
+	// A good sample again: ok, and the warning clears after clear_s.
+	fake_->hull.pressure_pa = 101325;
+	run_alive(cfg_.failsafe.clear_s + 0.3);
+	EXPECT_TRUE(c_.hull_ok);
+	EXPECT_FALSE(c_.fsr.raised & (1u << FS_HULL_SENSOR));
+	// A stale sensor (seq stops) warns hull_timeout_s after its last new sample.
+	live_hull_ = false;
+	run_alive(cfg_.failsafe.hull_timeout_s - 0.2);
+	EXPECT_FALSE(c_.fsr.raised & (1u << FS_HULL_SENSOR)) << "within hull_timeout_s";
+	run_alive(0.4);
+	EXPECT_FALSE(c_.hull_ok);
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_HULL_SENSOR)) << "stale";
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	// Bus errors are counted per read.
+	fake_->hull_rc = -EIO;
+	run(10);
+	EXPECT_EQ(c_.count.hull_errors, 10u);
 }
 
 TEST_F(Control, GroundStationSilenceOnlyWarns)

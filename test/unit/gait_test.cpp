@@ -477,6 +477,69 @@ gait_cmd command_for(gait_kind k)
 	return k == GAIT_WALK ? gait_cmd{1, 0, 0, 0, 0.5} : gait_cmd{0.8, 0.3, -0.2, 0.2, 0.4};
 }
 
+// Turning in place: with no surge the sides run in opposite senses (yaw > 0, nose right: the left
+// legs forward, angle decreasing; the right legs back), each tripod's legs still in stance
+// together, continuously in and out of the spin and when the turn reverses.
+TEST(Gait, WalkTurnsInPlaceWithTripodsInStep)
+{
+	const gait_config c = load();
+	const Bounds b = bounds(c);
+	gait g;
+	ready(g, c, GAIT_WALK);
+	Watch w(b.v, b.a);
+	leg_target out[DB_LEGS];
+	auto stance = [&](double a) { // the leg points down within the stance sweep (+ the ramps)
+		double r = std::remainder(a - (kPi / 2 + c.walk_offset_rad), 2 * kPi);
+		return std::fabs(r) < c.walk_sweep_max_rad / 2 + 0.05;
+	};
+	gait_cmd walk{0.6, 0, 0, 0, 0}, spin{0, 0, 0, 0, 0.8}, spin_left{0, 0, 0, 0, -0.8};
+	for (int i = 0; i < 3000; i++) {
+		gait_step(&g, &walk, kDt, out);
+		w.check(out, "walk");
+	}
+	double start[DB_LEGS];
+	for (int i = 0; i < 2500; i++) { // stop the clock, turn the right side round, spin up
+		gait_step(&g, &spin, kDt, out);
+		w.check(out, "into the spin");
+	}
+	EXPECT_TRUE(g.spinning);
+	EXPECT_EQ(g.side_dir[0], 1);
+	EXPECT_EQ(g.side_dir[1], -1);
+	for (unsigned l = 0; l < DB_LEGS; l++)
+		start[l] = out[l].angle_rad;
+	int apart = 0, n = 0;
+	for (int i = 0; i < 4000; i++) {
+		gait_step(&g, &spin, kDt, out);
+		w.check(out, "spinning");
+		// Tripod A (FL HL MR) and B (ML FR HR) each: a left and a right leg in step.
+		apart += stance(out[DB_LEG_FL].angle_rad) != stance(out[DB_LEG_MR].angle_rad);
+		apart += stance(out[DB_LEG_ML].angle_rad) != stance(out[DB_LEG_FR].angle_rad);
+		n += 2;
+	}
+	for (unsigned l = 0; l < DB_LEGS; l++) {
+		double turned = out[l].angle_rad - start[l];
+		if (db_leg_side(l) > 0)
+			EXPECT_LT(turned, -2 * kPi) << db_leg_name(l) << ": left legs turn forward (0.6 Hz for 4 s)";
+		else
+			EXPECT_GT(turned, 2 * kPi) << db_leg_name(l) << ": right legs turn backward";
+	}
+	EXPECT_LT(apart, n / 10) << "tripod partners across the body touch down and lift off together";
+	for (int i = 0; i < 5000; i++) { // reverse the turn
+		gait_step(&g, &spin_left, kDt, out);
+		w.check(out, "reversing the spin");
+	}
+	EXPECT_EQ(g.side_dir[0], -1);
+	EXPECT_EQ(g.side_dir[1], 1);
+	for (int i = 0; i < 5000; i++) { // and walk on
+		gait_step(&g, &walk, kDt, out);
+		w.check(out, "out of the spin");
+	}
+	EXPECT_FALSE(g.spinning);
+	EXPECT_EQ(g.side_dir[0], 1);
+	EXPECT_EQ(g.side_dir[1], 1);
+	EXPECT_TRUE(w.ok);
+}
+
 TEST(Gait, ContinuousAcrossEveryPairOfGaits)
 {
 	const gait_config c = load();

@@ -89,10 +89,17 @@ protected:
 		cfg_.temp_limit_c = 110;
 		cfg_.attitude_limit_rad = 70 * M_PI / 180;
 		cfg_.attitude_s = 3;
+		cfg_.hull_pressure_max_pa = 101325 + 15000;
+		cfg_.hull_pressure_s = 1;
+		cfg_.hull_temp_limit_c = 60;
+		cfg_.hull_temp_s = 1;
+		cfg_.hull_timeout_s = 1;
 		cfg_.clear_s = 2;
 		failsafe_init(&fs_, &cfg_);
 		in_.armed = true;
-		in_.imu_ok = in_.depth_ok = true;
+		in_.imu_ok = in_.depth_ok = in_.hull_ok = true;
+		in_.hull_pressure_pa = 101325;
+		in_.hull_temp_c = 35;
 		in_.battery_v = 16.4;
 		in_.depth_m = 2;
 		in_.max_drive_temp_c = 30;
@@ -107,6 +114,8 @@ protected:
 			in_.imu_ok_us = in_.now_us;
 		if (in_.depth_ok)
 			in_.depth_ok_us = in_.now_us;
+		if (in_.hull_ok)
+			in_.hull_ok_us = in_.now_us;
 		for (unsigned i = 0; i < DB_LEGS; i++)
 			if (!(dead_ & (1u << i)))
 				in_.drive_ok_us[i] = in_.now_us;
@@ -259,11 +268,57 @@ TEST_F(Failsafe, DepthLimitTemperatureAttitudeOverrunGcsAndPilotInput)
 	EXPECT_FALSE(has(at(10.901), FS_PILOT_INPUT)) << "stands down at once so a new command is obeyed";
 }
 
+TEST_F(Failsafe, HullPressureAndTemperatureSurfaceAfterTheirDelays)
+{
+	at(1);
+	in_.hull_pressure_pa = cfg_.hull_pressure_max_pa + 100; // from 1.0 s
+	EXPECT_FALSE(has(at(1.001), FS_HULL_PRESSURE)) << "one high sample is not yet a hull filling up";
+	EXPECT_FALSE(has(at(1.999), FS_HULL_PRESSURE));
+	failsafe_result r = at(2.002);
+	EXPECT_TRUE(has(r, FS_HULL_PRESSURE)) << "above the limit for hull_pressure_s";
+	EXPECT_EQ(r.action, FSA_SURFACE);
+	EXPECT_FALSE(failsafe_table[FS_HULL_PRESSURE].latched);
+	in_.hull_pressure_pa = cfg_.hull_pressure_max_pa - 100;
+	EXPECT_TRUE(has(at(2.5), FS_HULL_PRESSURE)) << "held for clear_s";
+	EXPECT_TRUE(has(at(4.4), FS_HULL_PRESSURE));
+	EXPECT_FALSE(has(at(4.6), FS_HULL_PRESSURE)) << "cleared clear_s after it fell";
+
+	in_.hull_temp_c = 61;
+	EXPECT_FALSE(has(at(5.0), FS_HULL_TEMP));
+	EXPECT_FALSE(has(at(5.9), FS_HULL_TEMP));
+	r = at(6.002);
+	EXPECT_TRUE(has(r, FS_HULL_TEMP)) << "above hull_temp_limit_c for hull_temp_s";
+	EXPECT_EQ(r.action, FSA_SURFACE);
+	EXPECT_FALSE(has(r, FS_TEMPERATURE)) << "the drives' windings are another failsafe";
+	in_.hull_temp_c = 0.0 / 0.0; // never read: judges nothing
+	in_.hull_pressure_pa = 0.0 / 0.0;
+	failsafe_init(&fs_, &cfg_);
+	EXPECT_EQ(at(10).raised, 0u);
+}
+
+TEST_F(Failsafe, HullSensorInvalidOrStaleOnlyWarns)
+{
+	at(1);
+	in_.hull_ok = false; // last ok at 1.0 s
+	EXPECT_FALSE(has(at(1.99), FS_HULL_SENSOR));
+	failsafe_result r = at(2.01);
+	EXPECT_TRUE(has(r, FS_HULL_SENSOR)) << "no valid fresh hull sample for hull_timeout_s";
+	EXPECT_EQ(r.action, FSA_WARN) << "the robot can still dive; the operator is told";
+	// Its last valid sample still judges the hull: a hot hull whose sensor died stays hot.
+	in_.hull_temp_c = 70;
+	at(2.5);
+	r = at(3.6);
+	EXPECT_TRUE(has(r, FS_HULL_TEMP));
+	EXPECT_EQ(r.action, FSA_SURFACE);
+}
+
 TEST_F(Failsafe, NothingButLeakKillAndGcsActsWhileDisarmed)
 {
 	in_.armed = false;
 	healthy_vision_ = false;
-	in_.imu_ok = in_.depth_ok = false;
+	in_.imu_ok = in_.depth_ok = in_.hull_ok = false;
+	in_.hull_pressure_pa = 200000;
+	in_.hull_temp_c = 90;
 	in_.battery_v = 12;
 	in_.depth_m = 50;
 	failsafe_result r = at(100);

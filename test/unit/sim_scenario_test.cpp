@@ -79,7 +79,7 @@ TEST(SimScenario, WorldsHaveTheirPresetsAndFilesOverrideThem)
 	EXPECT_LT(beach.world.ground_z(-10, 0), 0) << "under water offshore";
 	EXPECT_GT(beach.world.water.surge_amplitude_m_s, 0) << "surf";
 	ASSERT_TRUE(scenario_load("config/scenarios/fault-sensors.ini", faults, err)) << err;
-	ASSERT_EQ(faults.faults.size(), 11u);
+	ASSERT_EQ(faults.faults.size(), 13u);
 	EXPECT_EQ(faults.faults[6].kind, FaultKind::DriveDead);
 	EXPECT_EQ(faults.faults[6].leg, 1) << "ML";
 	EXPECT_DOUBLE_EQ(faults.faults[6].duration_s, 3);

@@ -967,4 +967,184 @@ TEST_F(SimFaults, DriveOverheatHeatsTheWindingUntilTheDriveTrips)
 	EXPECT_LT(p.leg(DB_LEG_FR).temperature_c, t0_c + 5) << "the others stay cool";
 }
 
+// ---- the hull's air and its barometer (sim/hull.h) ----------------------------------------------
+
+constexpr double kZeroCelsiusK = 273.15;
+
+TEST_F(SimSensors, HullAirWarmsWithHeatTowardTheWaterWithItsTimeConstant)
+{
+	const HullConfig &h = cfg_.hull;
+	const double tau_s = h.water_k_w * h.heat_capacity_j_k;
+	ASSERT_EQ(tau_s, 300) << "[hull] water_k_w 0.5 K/W x heat_capacity_j_k 600 J/K";
+	HullAir a(h, 101325);
+	EXPECT_EQ(a.temperature_c(), h.seal_temperature_c) << "the run starts at the seal temperature";
+	EXPECT_EQ(a.pressure_pa(), 101325);
+	const double water_c = 20, heat_w = 60, steady_c = water_c + heat_w * h.water_k_w;
+	for (int i = 0; i < 300000; i++) // one time constant in 1 ms steps
+		a.step(1e-3, heat_w, water_c, 0);
+	const double want = steady_c + (h.seal_temperature_c - steady_c) * std::exp(-1.0);
+	EXPECT_NEAR(a.temperature_c(), want, 1e-6) << "1 - 1/e of the way to water + P R after tau";
+	for (int i = 0; i < 3000; i++)
+		a.step(1.0, heat_w, water_c, 0);
+	EXPECT_NEAR(a.temperature_c(), steady_c, 1e-3) << "steady: water + P R = " << steady_c;
+	HullAir cold(h, 101325);
+	for (int i = 0; i < 3000; i++)
+		cold.step(1.0, 0, water_c, 0);
+	EXPECT_NEAR(cold.temperature_c(), water_c, 1e-3) << "no heat: it cools to the water";
+}
+
+TEST_F(SimSensors, HullPressureFollowsTheGasLawAndTheWaterThatCameIn)
+{
+	const HullConfig &h = cfg_.hull;
+	HullAir a(h, 101000);
+	for (int i = 0; i < 600; i++)
+		a.step(1.0, 100, 20, 0);
+	ASSERT_GT(a.temperature_c(), h.seal_temperature_c + 10) << "warmed";
+	const double gas_law = 101000 * (a.temperature_c() + kZeroCelsiusK) / (h.seal_temperature_c + kZeroCelsiusK);
+	EXPECT_NEAR(a.pressure_pa(), gas_law, 1e-6) << "constant volume: p / T constant";
+	// One litre of water in ten of air: the same gas in 9 L.
+	const double t_c = a.temperature_c();
+	a.step(100, (t_c - 20) / h.water_k_w, 20, 10e-6); // heat that holds the temperature
+	EXPECT_NEAR(a.temperature_c(), t_c, 1e-9);
+	EXPECT_NEAR(a.water_m3(), 1e-3, 1e-12);
+	EXPECT_NEAR(a.pressure_pa(), gas_law * 10 / 9, 1e-6);
+	// Gas released (a venting cell) adds at the seal temperature, scaled like the rest.
+	a.add_gas_pa(1000);
+	EXPECT_NEAR(a.pressure_pa(), (101000 + 1000) * (t_c + kZeroCelsiusK) / (h.seal_temperature_c + kZeroCelsiusK) * 10 / 9,
+		    1e-6);
+	a.step(1e6, 0, 20, 1); // far more water than the hull holds
+	EXPECT_NEAR(a.water_m3(), HullAir::kMaxFlooded * h.air_volume_l * 1e-3, 1e-12) << "flooded, not beyond";
+	EXPECT_TRUE(std::isfinite(a.pressure_pa()));
+}
+
+TEST_F(SimSensors, HullBarometerSamplesAtItsRateWithItsLatencyAndSaturates)
+{
+	Physics p(robot_, world_);
+	p.reset(kAt2m, 0);
+	ASSERT_EQ(cfg_.hull.timing.rate_hz, 10);
+	ASSERT_EQ(cfg_.hull.timing.latency_ms, 20);
+	Sensors s(robot_, world_, cfg_, 31);
+	s.update(0, p);
+	EXPECT_EQ(s.hull_status(), -EAGAIN) << "the t = 0 conversion is still in flight";
+	hold(s, p, 1000, 19000);
+	EXPECT_EQ(s.hull_status(), -EAGAIN);
+	s.update(20000, p);
+	ASSERT_EQ(s.hull_status(), 0);
+	EXPECT_EQ(s.hull().seq, 1u);
+	EXPECT_EQ(s.hull().timestamp_us, 0u);
+	EXPECT_NEAR(s.hull().pressure_pa, world_.water.atmospheric_pa, 10) << "sealed at the world's atmospheric";
+	EXPECT_NEAR(s.hull().temperature_c, cfg_.hull.seal_temperature_c, 0.1);
+	hold(s, p, 21000, 1020000);
+	EXPECT_EQ(s.hull().seq, 11u) << "10 Hz";
+	EXPECT_EQ(s.hull().timestamp_us, 1000000u);
+	EXPECT_EQ(s.hull().pressure_pa, std::round(s.hull().pressure_pa)) << "1 Pa quantum";
+	sim_wire_step step{};
+	const bool on[DB_LEGS] = {};
+	s.fill(step, on);
+	EXPECT_EQ(step.hull_status, 0);
+	EXPECT_EQ(step.hull.seq, s.hull().seq);
+	EXPECT_EQ(step.hull.pressure_pa, s.hull().pressure_pa);
+	// Beyond full scale the chip reads full scale, with no error.
+	cfg_.hull.seal_pressure_pa = 150000;
+	Sensors high(robot_, world_, cfg_, 31);
+	hold(high, p, 0, 30000);
+	EXPECT_EQ(high.hull_status(), 0);
+	EXPECT_EQ(high.hull().pressure_pa, cfg_.hull.full_scale_pa);
+}
+
+TEST_F(SimSensors, HullWarmsWithTheElectronicsAndTheDrivesCopperLoss)
+{
+	Physics p(robot_, world_);
+	p.reset(kAt2m, 0);
+	SensorConfig no_motor = cfg_;
+	no_motor.hull.motor_heat_fraction = 0;
+	Sensors s(robot_, world_, cfg_, 32), electronics_only(robot_, world_, no_motor, 32);
+	// A jammed leg the loop pushes against: the drive saturates and its winding heats.
+	FaultSchedule fs({line("0 drive_stuck leg=FL")}), none;
+	LegCommand cmd[DB_LEGS];
+	for (auto &c : cmd) {
+		c.enabled = true;
+		c.angle_rad = 0;
+	}
+	cmd[DB_LEG_FL].angle_rad = 1.0;
+	double loss_j = 0; // the drives' copper loss that reached the air, integrated
+	for (uint64_t t = 0; t <= 10000000; t += kTick_us) {
+		fs.apply(t, p, s);
+		none.apply(t, p, electronics_only);
+		if (t)
+			p.step(1e-3, cmd);
+		s.update(t, p);
+		electronics_only.update(t, p);
+		for (unsigned i = 0; t && i < DB_LEGS; i++)
+			loss_j += cfg_.hull.motor_heat_fraction * p.leg(i).copper_loss_w * 1e-3;
+	}
+	ASSERT_GT(loss_j, 10.0) << "the stuck drive burned I^2 R";
+	const double electronics_c = electronics_only.hull_air().temperature_c();
+	EXPECT_GT(electronics_c, cfg_.hull.seal_temperature_c) << "40 W of electronics warm a 25 C hull in 20 C water";
+	const double extra_c = s.hull_air().temperature_c() - electronics_c;
+	EXPECT_GT(extra_c, 0.01);
+	// 10 s is short against tau = 300 s: the extra warming is nearly loss / C.
+	EXPECT_NEAR(extra_c, loss_j / cfg_.hull.heat_capacity_j_k, 0.05 * extra_c);
+}
+
+// A faulted and a healthy copy of the same sensors, side by side over [0, end_us], physics held.
+void side_by_side(FaultSchedule &fs, Physics &p, Sensors &faulted, Sensors &healthy, uint64_t end_us)
+{
+	FaultSchedule none;
+	for (uint64_t t = 0; t <= end_us; t += kTick_us) {
+		fs.apply(t, p, faulted);
+		none.apply(t, p, healthy);
+		faulted.update(t, p);
+		healthy.update(t, p);
+	}
+}
+
+TEST_F(SimFaults, HullOverheatAndHullPressureActOnTheHullsAir)
+{
+	Physics p(robot_, world_);
+	p.reset(kAt2m, 0);
+	Sensors hot(robot_, world_, cfg_, 33), healthy(robot_, world_, cfg_, 33);
+	Sensors venting(robot_, world_, cfg_, 33), healthy2(robot_, world_, cfg_, 33);
+	FaultSchedule heat({line("1 hull_overheat for=60 value=200")}), gas({line("1 hull_pressure for=10 value=1000")});
+	side_by_side(heat, p, hot, healthy, 61000000);
+	side_by_side(gas, p, venting, healthy2, 61000000);
+	// 200 W more for 60 s: P R (1 - exp(-t / tau)) warmer than the healthy hull.
+	const double tau_s = cfg_.hull.water_k_w * cfg_.hull.heat_capacity_j_k;
+	EXPECT_NEAR(hot.hull_air().temperature_c() - healthy.hull_air().temperature_c(),
+		    200 * cfg_.hull.water_k_w * (1 - std::exp(-60 / tau_s)), 1e-3);
+	EXPECT_GT(hot.hull().temperature_c, healthy.hull().temperature_c + 15) << "measured";
+	EXPECT_GT(hot.hull().pressure_pa, healthy.hull().pressure_pa) << "warm air presses harder";
+	// 10 kPa of gas, still there 50 s after the venting stopped.
+	const double scale = (healthy.hull_air().temperature_c() + kZeroCelsiusK) / (cfg_.hull.seal_temperature_c + kZeroCelsiusK);
+	EXPECT_NEAR(venting.hull_air().pressure_pa() - healthy2.hull_air().pressure_pa(), 10000 * scale, 1.0);
+	EXPECT_NEAR(venting.hull().pressure_pa - healthy2.hull().pressure_pa, 10000 * scale, 20) << "measured";
+	Fault f;
+	std::string why;
+	ASSERT_TRUE(fault_parse("5 hull_overheat", f, why)) << why;
+	EXPECT_EQ(f.value, 200) << "default heat, W";
+	ASSERT_TRUE(fault_parse("5 hull_pressure", f, why)) << why;
+	EXPECT_EQ(f.value, 500) << "default gas, Pa/s";
+	EXPECT_FALSE(fault_parse("5 hull_overheat value=0", f, why));
+	EXPECT_NE(why.find("hull_overheat value=0: expected extra heat in W"), std::string::npos) << why;
+	EXPECT_FALSE(fault_parse("5 hull_pressure value=-3", f, why));
+	EXPECT_NE(why.find("expected a pressure rise in Pa/s"), std::string::npos) << why;
+	EXPECT_FALSE(fault_parse("5 hull_pressure leg=FL", f, why));
+}
+
+TEST_F(SimFaults, LeakLetsWaterIntoTheHullAndRaisesItsPressure)
+{
+	Physics p(robot_, world_);
+	p.reset(kAt2m, 0);
+	Sensors wet(robot_, world_, cfg_, 34), dry(robot_, world_, cfg_, 34);
+	FaultSchedule leak({line("1 leak for=100")});
+	side_by_side(leak, p, wet, dry, 120000000);
+	const double water_m3 = cfg_.hull.leak_ingress_ml_s * 1e-6 * 100, air_m3 = cfg_.hull.air_volume_l * 1e-3;
+	EXPECT_NEAR(wet.hull_air().water_m3(), water_m3, 1e-9) << "5 mL/s for 100 s, and none after";
+	EXPECT_EQ(dry.hull_air().water_m3(), 0);
+	EXPECT_EQ(wet.hull_air().temperature_c(), dry.hull_air().temperature_c()) << "the water brings no heat";
+	EXPECT_NEAR(wet.hull_air().pressure_pa() / dry.hull_air().pressure_pa(), air_m3 / (air_m3 - water_m3), 1e-12)
+		<< "the same air squeezed into less room";
+	EXPECT_GT(wet.hull().pressure_pa, dry.hull().pressure_pa + 4000) << "measured: 0.5 L in 10 L is +5 %";
+}
+
 } // namespace
