@@ -39,7 +39,7 @@ PKG_CONFIG := $(if $(CROSS_COMPILE),$(CROSS_COMPILE)pkg-config,pkg-config)
 define pkg
 $(or $(shell $(PKG_CONFIG) $(2) $(1) 2>/dev/null),$(if $(filter deps clean distclean help,$(MAKECMDGOALS)),,$(error $(PKG_CONFIG) cannot find '$(1)': run 'make deps' (a cross build needs the target architecture's -dev packages and $(PKG_CONFIG)))))
 endef
-PKGS_C    := inih cairo libgpiod libgps
+PKGS_C    := inih cairo libsocketcan libgpiod libgps
 PKGS_SIM  := ode opencv4
 PKGS_TEST := gtest gmock
 PKGS_BENCH := benchmark

@@ -14,6 +14,7 @@ debs=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev rt-tests valgrind
   libgpiod-dev libgps-dev gpsd
+  libsocketcan-dev
 )
 
 missing=()
