@@ -156,20 +156,28 @@ $(BUILD)/bench/%: $(BUILD)/obj/test/bench/%.cpp.o $(LIB_FW) $(LIB_SIM) $(LIB_HAL
 	@echo "  LD      $@"
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_SIM) $(PKGS_BENCH),--libs) $(LIBS_C) -o $@
 
+# ---- HIL helpers: test/hil/*.c, each a small program the HIL tests run (docs/hil.md) ------------
+HIL_BIN_SRC := $(wildcard test/hil/*.c)
+HIL_BINS    := $(patsubst test/hil/%.c,$(BUILD)/hil-bin/%,$(HIL_BIN_SRC))
+$(BUILD)/hil-bin/%: test/hil/%.c
+	@mkdir -p $(@D)
+	@echo "  CC      $@"
+	@$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) $< -o $@
+
 # ---- user-facing targets -------------------------------------------------------------------
 .PHONY: all build-all deps test sim hil bench fuzz cross install clean distclean help
 
 all: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) build-all
 
-build-all: $(PROGRAMS) $(TEST_BINS) $(BENCH_BINS)
+build-all: $(PROGRAMS) $(TEST_BINS) $(BENCH_BINS) $(HIL_BINS)
 
 deps:
 	@tools/deps.sh $(VENV)
 
 test: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) build-all
-	@tools/run-tests.sh $(BUILD)
+	@tools/run-tests.sh $(BUILD) $(if $(filter 0,$(HIL)),,--hil)
 
 sim: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) $(PROGRAMS)
@@ -179,9 +187,10 @@ bench: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) build-all
 	@tools/run-bench.sh $(BUILD) build/bench/results.jsonl
 
-hil:
-	@echo "make hil: hardware-in-the-loop tests on virtual CAN arrive with issue 5 (real hardware backends); nothing to run yet." >&2
-	@exit 1
+# Natively when this kernel has vcan, else in Debian's kernel under QEMU (TCG): tools/hil/run.
+hil: deps
+	@$(MAKE) --no-print-directory -j$(NPROC) build-all
+	@tools/hil/run --build $(BUILD) $(HIL_FLAGS)
 
 fuzz:
 	@echo "make fuzz: libFuzzer targets arrive with issue 10 (reliability and security); nothing to run yet." >&2
@@ -208,5 +217,6 @@ distclean:
 help:
 	@echo "targets: all test sim hil bench fuzz cross install deps clean distclean"
 	@echo "options: SAN=1 (ASan/UBSan)  CROSS_COMPILE=prefix-  PREFIX=  DESTDIR=  SCENARIO=file  SPEED=N (0 = as fast as possible)"
+	@echo "         HIL=0 (make test without the HIL suite)  HIL_FLAGS='--shell' or 'test/hil/x.sh' (tools/hil/run --help)"
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

@@ -13,9 +13,16 @@ debs=(
   libinih-dev libode-dev libopencv-dev libopencv-contrib-dev libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev rt-tests valgrind
-  libgpiod-dev libgps-dev gpsd
   libsocketcan-dev
+  libgpiod-dev libgps-dev gpsd
 )
+# make hil (tools/hil/run, docs/hil.md): the tests' tools, and busybox, kmod and cpio for the QEMU
+# guest's initramfs; QEMU and Debian's kernel (it ships vcan, vivid, i2c-stub) only where this
+# kernel cannot create a vcan interface itself.
+debs+=(iproute2 can-utils v4l-utils i2c-tools busybox-static kmod cpio)
+if ! { modprobe -q vcan 2>/dev/null; ip link add dev dbdeps$$ type vcan 2>/dev/null && ip link delete dbdeps$$; }; then
+  debs+=(qemu-system-x86 linux-image-amd64)
+fi
 
 missing=()
 for p in "${debs[@]}"; do

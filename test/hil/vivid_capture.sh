@@ -1,0 +1,43 @@
+#!/bin/sh
+# SPDX-License-Identifier: Apache-2.0
+# The HIL environment's camera: the vivid module loads, exposes a V4L2 video capture node, takes a
+# format, and streams frames of exactly that size through mmap (what the vision stack's V4L2
+# source will do).  Two captured frames are kept as an artefact.
+. tools/hil/testlib.sh
+hil_need modprobe v4l2-ctl
+
+# One vivid instance with only a video capture node (node_types bit 0).  Already loaded natively
+# with other options is fine: the capture node is found by its name below.
+modprobe vivid n_devs=1 node_types=0x1 || hil_fail "modprobe vivid failed"
+
+find_node() {
+  for d in /sys/class/video4linux/video*; do
+    [ -r "$d/name" ] || continue
+    case $(cat "$d/name") in vivid-*-vid-cap) node=/dev/${d##*/}; return 0 ;; esac
+  done
+  return 1
+}
+node=
+hil_wait 20 find_node || hil_fail "no vivid video capture node in /sys/class/video4linux: $(ls /sys/class/video4linux 2>&1)"
+find_node
+hil_wait 20 test -c "$node" || hil_fail "$node is not a character device"
+
+info=$(v4l2-ctl -d "$node" --info) || hil_fail "v4l2-ctl --info on $node failed"
+echo "$info"
+echo "$info" | grep -q 'Driver name *: vivid' || hil_fail "$node: driver is not vivid"
+echo "$info" | grep -q 'Video Capture' || hil_fail "$node: no Video Capture capability"
+echo "$info" | grep -q 'Streaming' || hil_fail "$node: no Streaming capability"
+
+# 320x180 is the smallest of the sizes vivid's default (webcam) input offers.
+v4l2-ctl -d "$node" --set-fmt-video=width=320,height=180,pixelformat=YUYV ||
+  hil_fail "could not set 320x180 YUYV on $node"
+fmt=$(v4l2-ctl -d "$node" --get-fmt-video)
+echo "$fmt" | grep -q 'Width/Height *: 320/180' || hil_fail "format not taken: $fmt"
+echo "$fmt" | grep -q "'YUYV'" || hil_fail "pixel format not YUYV: $fmt"
+
+out=$HIL_ARTEFACTS/vivid_capture.320x180.yuyv
+v4l2-ctl -d "$node" --stream-mmap=3 --stream-count=2 --stream-to="$out" ||
+  hil_fail "mmap streaming from $node failed"
+size=$(wc -c < "$out")
+hil_expect_eq "bytes in 2 frames of 320x180 YUYV" $((2 * 320 * 180 * 2)) "$size"
+echo "ok: $node is vivid, 320x180 YUYV, 2 frames streamed ($size bytes)"
