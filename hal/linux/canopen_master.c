@@ -141,7 +141,7 @@ void canopen_master_config_default(struct canopen_master_config *cfg)
 	cfg->bus_off_restart_us = 100000;  /* tunable: CiA 301 suggests waiting, not hammering */
 	cfg->pdo_timeout_us = 8 * CANOPEN_SYNC_PERIOD_US;
 	cfg->rpdo2_refresh_syncs = 25;     /* 100 ms at 250 Hz */
-	cfg->state_poll_us = 200000;
+	cfg->state_poll_us = 0; /* the error frames say it; libsocketcan's query blocks on netlink */
 	cfg->gear_ratio = 100;
 	cfg->encoder_counts_per_rev = CANOPEN_ENCODER_COUNTS_PER_REV;
 	cfg->max_speed_rad_s = 20;
@@ -450,7 +450,10 @@ static void sdo_response(struct canopen_master *m, struct canopen_node *n, const
 
 static void on_tpdo1(struct canopen_master *m, struct canopen_node *n, const struct db_can_frame *f, uint64_t now_us)
 {
-	uint64_t t_us = f->timestamp_us ? f->timestamp_us : now_us;
+	/* The loop's time, not the frame's receive stamp: that one comes from the wall clock through
+	 * SO_TIMESTAMP, and a clock step (NTP, gpsd) would disable or trip the PDO timeout. */
+	(void)f->timestamp_us;
+	const uint64_t t_us = now_us;
 	if (f->dlc != 8) {
 		m->stats.rx_bad_length++;
 		return;
@@ -487,12 +490,15 @@ static void on_tpdo1(struct canopen_master *m, struct canopen_node *n, const str
 	n->state = st;
 	n->current_permille = cur;
 	n->tpdo1_us = t_us;
+	n->tpdo1_count++;
 	n->have_sample = true;
 	n->pdo_lost = false;
 	if ((st == CIA402_FAULT || st == CIA402_FAULT_REACTION_ACTIVE) && !n->fault_reset && !n->fault_latched)
 		node_latch_fault(n);
-	if (st != CIA402_FAULT && st != CIA402_FAULT_REACTION_ACTIVE)
+	if (st != CIA402_FAULT && st != CIA402_FAULT_REACTION_ACTIVE) {
 		n->fault_reset = false;
+		n->reset_edges = 0;
+	}
 }
 
 static void on_tpdo2(struct canopen_master *m, struct canopen_node *n, const struct db_can_frame *f, uint64_t now_us)
@@ -694,8 +700,12 @@ static uint16_t controlword_for(const struct canopen_node *n)
 	case CIA402_FAULT_REACTION_ACTIVE:
 		if (!n->fault_reset)
 			return 0x0006;
-		/* fault reset acts on the rising edge of bit 7: drop it for one PDO, then raise it */
-		return (n->sent_controlword & 0x0080) ? 0x0006 : 0x0080;
+		/* Fault reset acts on the rising edge of bit 7: raise it, and hold it until a statusword
+		 * sampled after the edge comes back (two TPDO1s: one may have been in flight).  Still
+		 * Fault then: drop it for one RPDO2 and try again, a few times at most. */
+		if (!(n->sent_controlword & 0x0080))
+			return 0x0080;
+		return n->tpdo1_count - n->reset_edge_tpdo >= 2 ? 0x0006 : 0x0080;
 	case CIA402_READY_TO_SWITCH_ON: return 0x0007;                 /* switch on */
 	case CIA402_SWITCHED_ON:
 	case CIA402_OPERATION_ENABLED: return 0x000F;                  /* enable operation */
@@ -738,10 +748,8 @@ static void node_supervise(struct canopen_master *m, struct canopen_node *n, uin
 		m->stats.pdo_timeouts++;
 		node_latch_fault(n);
 	}
-	if (n->state != CIA402_OPERATION_ENABLED) {
-		n->hold_counts = n->pos_counts;
+	if (n->state != CIA402_OPERATION_ENABLED)
 		n->have_cmd = n->have_cmd && n->target == CANOPEN_TARGET_ENABLED;
-	}
 	n->controlword = controlword_for(n);
 }
 
@@ -751,6 +759,13 @@ static void send_rpdo2(struct canopen_master *m, struct canopen_node *n)
 	put_u16(&d[0], n->controlword);
 	put_u16(&d[2], n->torque_permille);
 	if (tx(m, CANOPEN_COB_RPDO2 + n->id, 4, d) == 0) {
+		if ((n->controlword & 0x0080) && !(n->sent_controlword & 0x0080)) {
+			n->reset_edge_tpdo = n->tpdo1_count; /* a fault reset edge went out */
+			if (++n->reset_edges > CANOPEN_FAULT_RESET_TRIES) {
+				n->fault_reset = false; /* the fault stays: the leg reports it until enable */
+				m->stats.fault_reset_failures++;
+			}
+		}
 		n->sent_controlword = n->controlword;
 		n->sent_torque_permille = n->torque_permille;
 		n->rpdo2_sent = true;
@@ -767,7 +782,10 @@ static void send_sync(struct canopen_master *m)
 		if (n->phase != CANOPEN_PHASE_READY || !n->have_sample)
 			continue;
 		bool live = n->state == CIA402_OPERATION_ENABLED && n->target == CANOPEN_TARGET_ENABLED && n->have_cmd;
-		int64_t target = live ? n->cmd_counts : n->hold_counts;
+		/* Not live (not enabled yet, a fault latched, no setpoint since enable): the target is
+		 * where the leg is now, so that whatever state the drive is in it never jumps to an
+		 * old setpoint (the walk turns legs full circles: an old one may be turns away). */
+		int64_t target = live ? n->cmd_counts : n->pos_counts;
 		uint8_t d[8];
 		put_u32(&d[0], (uint32_t)(uint64_t)target); /* modulo 2^32: the drive's position wraps too */
 		put_u32(&d[4], (uint32_t)(live ? n->vel_offset_counts_s : 0));
@@ -920,6 +938,7 @@ int canopen_master_enable(struct canopen_master *m, unsigned i)
 	if (n->target != CANOPEN_TARGET_ENABLED || n->fault_latched)
 		n->have_cmd = false;
 	n->fault_reset = n->fault_latched || n->state == CIA402_FAULT || n->state == CIA402_FAULT_REACTION_ACTIVE;
+	n->reset_edges = 0;
 	n->fault_latched = false;
 	n->target = CANOPEN_TARGET_ENABLED;
 	return 0;

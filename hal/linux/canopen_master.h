@@ -104,6 +104,9 @@ const char *canopen_emcy_class(uint16_t error_code);
 
 /* ---- configuration ------------------------------------------------------------------------- */
 
+/* tunable: fault reset edges sent for one fault before the master gives up (enable retries) */
+#define CANOPEN_FAULT_RESET_TRIES 5
+
 struct canopen_master_config {
 	unsigned n_nodes;                      /* 1..CANOPEN_MAX_NODES */
 	uint8_t node_id[CANOPEN_MAX_NODES];    /* 1..127: config/aqua.ini [legs] can_node_id */
@@ -119,8 +122,10 @@ struct canopen_master_config {
 	uint32_t bus_off_restart_us;           /* bus-off: wait this long, then restart */
 	uint32_t pdo_timeout_us;               /* no TPDO1 this long from an operational node: lost */
 	unsigned rpdo2_refresh_syncs;          /* controlword RPDO (event-driven) resent this often anyway */
-	uint32_t state_poll_us;                /* ask the port for the controller state (netlink on
-	                                          SocketCAN: one short round trip); 0 never */
+	uint32_t state_poll_us;                /* ask the port for the controller state; 0 (the
+	                                          default) never: on SocketCAN that is a netlink round
+	                                          trip that can block behind RTNL, so the loop relies
+	                                          on the error frames (bus-off, passive, restarted) */
 	/* units: config/aqua.ini [motor] gear_ratio, max_speed_rad_s; encoder: see the default */
 	double gear_ratio;
 	uint32_t encoder_counts_per_rev;       /* motor side, after quadrature */
@@ -207,7 +212,6 @@ struct canopen_node {
 	enum canopen_target target;
 	bool have_cmd;             /* a setpoint came since the last enable */
 	int64_t cmd_counts;        /* unwrapped: the setpoint */
-	int64_t hold_counts;       /* where the leg was when it was enabled: held until a setpoint */
 	int32_t vel_offset_counts_s;
 	uint16_t torque_permille, sent_torque_permille;
 	uint16_t controlword, sent_controlword;
@@ -215,6 +219,9 @@ struct canopen_node {
 	unsigned rpdo2_age_syncs;
 	bool fault_latched;        /* drive fault or lost communication; cleared by enable */
 	bool fault_reset;          /* enable() asked for a fault reset */
+	uint32_t tpdo1_count;      /* TPDO1s taken */
+	uint32_t reset_edge_tpdo;  /* tpdo1_count when the last fault reset edge went out */
+	unsigned reset_edges;      /* edges sent for this fault */
 	/* EMCY consumer */
 	uint16_t emcy_code;
 	uint8_t emcy_register;
@@ -228,6 +235,7 @@ struct canopen_master_stats {
 	uint32_t sdo_aborts_rx, sdo_toggle_errors, sdo_timeouts, sdo_unexpected, sdo_check_failures;
 	uint32_t emcy, heartbeat_losses, bootups, unexpected_bootups, unexpected_nmt, pdo_timeouts, bad_statusword;
 	uint32_t rx_error_frames, bus_off_events, error_passive_events, bus_restarts;
+	uint32_t fault_reset_failures; /* a drive still faulted after CANOPEN_FAULT_RESET_TRIES resets */
 };
 
 struct canopen_master {

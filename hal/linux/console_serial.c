@@ -120,6 +120,8 @@ static int serial_read_line(struct hal_console *h, char *buf, size_t cap)
 			if (refilled)
 				return -EAGAIN;
 			ssize_t r = read(c->fd, c->rx, sizeof c->rx);
+			if (r == 0 || (r < 0 && errno != EAGAIN && errno != EINTR))
+				c->stats.read_errors++; /* hung up (end of file) or failed: counted, nothing to read */
 			if (r <= 0)
 				return -EAGAIN;
 			c->rx_pos = 0;

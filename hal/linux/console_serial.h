@@ -22,6 +22,7 @@ extern "C" {
 
 struct console_serial_stats {
 	uint64_t lines_out, lines_dropped, lines_in, lines_cut, bytes_ignored, write_errors;
+	uint64_t read_errors; /* the line hung up or a read failed (the console stays usable for output) */
 };
 
 struct console_serial {

@@ -104,6 +104,7 @@ static void *worker(void *arg)
 		while (!atomic_load(&g->stop)) {
 			if (!gps_waiting(&d, WAIT_US))
 				continue;
+			d.set = 0; /* libgps only clears PACKET_SET: what is set now came in this message */
 			if (gps_read(&d, NULL, 0) < 0) {
 				lost = true; /* gpsd closed the socket */
 				break;

@@ -742,6 +742,85 @@ TEST(Canopen, RandomDropsAndCorruptionOnTheWireKeepTheLoopAlive)
 
 // ---- hal_motor contract ----------------------------------------------------------------------
 
+// Review findings, each a regression test: the receive stamps of the port run on another
+// clock than the loop (SocketCAN's come from the wall clock), so a clock step must not change
+// what the supervision decides.
+TEST(Canopen, PortClockStepsDoNotDisableOrTripPdoSupervision)
+{
+	for (int64_t skew_us : {3600LL * 1000000, -300000LL}) {
+		Rig r;
+		r.bring_up();
+		// Every frame from now on carries a stamp skew_us off the loop's clock.
+		auto skewed_tick = [&] {
+			r.now += kTickUs;
+			can_mem_set_time(r.bus.get(), (uint64_t)((int64_t)r.now + skew_us));
+			canopen_master_process(&r.master, r.now);
+			for (auto &d : r.drives)
+				d->process(r.now);
+		};
+		for (int k = 0; k < 100; k++)
+			skewed_tick();
+		EXPECT_TRUE(r.all_status(HAL_MOTOR_ENABLED)) << "skew " << skew_us << " us: no leg may fault";
+		EXPECT_EQ(r.master.stats.pdo_timeouts, 0u);
+		r.drives[2]->set_silent(true);
+		for (int k = 0; k < 60; k++)
+			skewed_tick();
+		EXPECT_EQ(r.master.stats.pdo_timeouts, 1u) << "skew " << skew_us << " us: a silent drive is still lost by PDO timeout";
+		EXPECT_EQ(r.read(2).status, HAL_MOTOR_FAULT);
+	}
+}
+
+// A drive that stays faulted gets a few reset edges, each held until a statusword sampled after
+// it came back, not a train of them at the loop rate (which took the bus to 0.76).
+TEST(Canopen, FaultResetIsAHandshakeNotAFlood)
+{
+	Rig r;
+	r.bring_up();
+	for (int k = 0; k < 20; k++) {
+		r.drives[0]->inject_fault(0x2310);
+		r.tick();
+	}
+	ASSERT_EQ(hal_motor_enable(&r.motor, 0), 0);
+	uint64_t bits0 = r.bus->bits;
+	uint32_t tx0 = r.master.stats.tx_frames;
+	for (int k = 0; k < 1000; k++) { // one second, the fault never clearing
+		r.drives[0]->inject_fault(0x2310);
+		r.tick();
+	}
+	uint32_t tx = r.master.stats.tx_frames - tx0;
+	EXPECT_LT(tx, 1900u) << "the master's frames in 1 s (1810 with no fault at all)";
+	EXPECT_LT((double)(r.bus->bits - bits0) / 1e6, 0.6) << "bus load";
+	EXPECT_EQ(r.master.stats.fault_reset_failures, 1u) << "gave up after " << CANOPEN_FAULT_RESET_TRIES << " edges";
+	EXPECT_EQ(r.read(0).status, HAL_MOTOR_FAULT) << "the fault stays reported";
+	// A fault that clears on the first edge: one reset, and the leg is enabled again.
+	r.drives[1]->inject_fault(0x2310);
+	r.run(10);
+	ASSERT_EQ(hal_motor_enable(&r.motor, 1), 0);
+	EXPECT_LE(r.run_until([&] { return r.read(1).status == HAL_MOTOR_ENABLED; }, 60), 60u);
+}
+
+// After a fault latches, what RPDO1 carries is where the leg is, never an older target (the walk
+// turns legs full circles: the position at enable may be turns away).
+TEST(Canopen, TargetAfterAFaultLatchIsWhereTheLegIs)
+{
+	Rig r;
+	r.bring_up();
+	for (int k = 0; k < 3000; k++) { // three turns forward
+		const hal_motor_cmd c = cmd(3 * 2 * M_PI * k / 3000.0);
+		ASSERT_EQ(hal_motor_command(&r.motor, 0, &c), 0);
+		r.tick();
+	}
+	ASSERT_GT(r.read(0).angle_rad, 18.0);
+	r.drives[0]->set_heartbeat_stopped(true);
+	ASSERT_LE(r.run_until([&] { return r.read(0).status == HAL_MOTOR_FAULT; }, 300), 300u);
+	r.run(4 * r.sync_period_ticks());
+	const double at = r.read(0).angle_rad; // where it stopped
+	uint32_t target = 0;
+	ASSERT_TRUE(r.drives[0]->read_object(0x607A, 0, target));
+	EXPECT_NEAR(canopen_counts_to_rad(&r.master, 0, (int32_t)target), at, 0.01)
+		<< "the drive's target after the latch";
+}
+
 TEST(MotorCanopen, ContractBeforeAndAfterBoot)
 {
 	Rig r;
