@@ -120,12 +120,12 @@ $(CONTROL): $(call obj,firmware/main.c) $(LIB_FW) $(LIB_HAL) $(LIB_COMMON)
 	@echo "  LD      $@"
 	@$(CC) $(LDFLAGS) $^ $(LIBS_C) -o $@
 
-$(BIN)/divebuddy-%: $(BUILD)/obj/tools/%.c.o $(LIB_COMMON)
+$(BIN)/divebuddy-%: $(BUILD)/obj/tools/%.c.o $(LIB_HAL) $(LIB_COMMON)
 	@mkdir -p $(@D)
 	@echo "  LD      $@"
 	@$(CC) $(LDFLAGS) $^ $(LIBS_C) -o $@
 
-$(SIMBIN): $(call obj,sim/main.cpp) $(LIB_SIM) $(LIB_COMMON)
+$(SIMBIN): $(call obj,sim/main.cpp) $(LIB_SIM) $(LIB_HAL) $(LIB_COMMON)
 	@mkdir -p $(@D)
 	@echo "  LD      $@"
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_SIM),--libs) $(LIBS_C) -o $@

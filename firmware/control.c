@@ -27,6 +27,8 @@
 #define HULL_MAX_PA 130000.0
 #define HULL_MIN_C -40.0
 #define HULL_MAX_C 125.0
+/* tunable: consecutive ticks the leak input may fail to read before it counts as water. */
+#define LEAK_UNREADABLE_TICKS 100
 /* tunable: time at the surface before a critical battery disarms. */
 #define SURFACED_DISARM_S 2.0
 /* tunable: the battery failsafes judge the pack's voltage low-passed over this time constant:
@@ -170,16 +172,43 @@ static const char *failsafe_forbids(const struct control *c, enum control_mode t
 	return NULL;
 }
 
+/* What keeps the robot from arming, each missing piece by name (on a bench rig several may be),
+ * short enough for a STATUSTEXT after "arm refused: " (OPERATOR_TEXT_MAX): "no depth, drives",
+ * "no IMU, depth, drive FL ML HL FR MR", "no drive MR".  NULL when the IMU, the depth sensor and
+ * every drive answer.  The text lives in c->arm_why. */
+static const char *not_ready(struct control *c)
+{
+	const uint8_t all = (uint8_t)((1u << DB_LEGS) - 1);
+	if (c->imu_ok && c->depth_ok && c->drives_up == all)
+		return NULL;
+	const size_t cap = sizeof c->arm_why;
+	size_t n = (size_t)snprintf(c->arm_why, cap, "no");
+	if (!c->imu_ok)
+		n += (size_t)snprintf(c->arm_why + n, cap - n, " IMU");
+	if (!c->depth_ok && n < cap)
+		n += (size_t)snprintf(c->arm_why + n, cap - n, "%s depth", c->imu_ok ? "" : ",");
+	if (c->drives_up != all && n < cap) {
+		n += (size_t)snprintf(c->arm_why + n, cap - n, "%s drive%s", c->imu_ok && c->depth_ok ? "" : ",",
+				      c->drives_up ? "" : "s");
+		for (unsigned i = 0; c->drives_up && i < DB_LEGS && n < cap; i++)
+			if (!(c->drives_up & (1u << i)))
+				n += (size_t)snprintf(c->arm_why + n, cap - n, " %s", db_leg_name(i));
+	}
+	return c->arm_why;
+}
+
 int control_request_mode(struct control *c, enum control_mode to, const char **why)
 {
 	const char *w = NULL;
-	if (!mode_transition_allowed(c->mode, to, &w))
+	if (!mode_transition_allowed(c->mode, to, &w)) {
+		/* Still booting (IMU or depth never valid): say which, and what else is missing. */
+		if (c->mode == CONTROL_MODE_BOOT && mode_armed(to))
+			w = not_ready(c) ? c->arm_why : w;
 		goto refuse;
+	}
 	if (to == CONTROL_MODE_IDLE && !mode_armed(c->mode)) {
-		if (!c->imu_ok || !c->depth_ok) {
-			w = "depth or IMU not ready";
+		if ((w = not_ready(c)))
 			goto refuse;
-		}
 		if (c->leak || c->kill) {
 			w = c->leak ? "leak detected" : "kill switch out";
 			goto refuse;
@@ -315,13 +344,18 @@ static void sensors_hull(struct control *c, uint64_t now_us)
 	int rc = hal_hull_read(&c->hal->hull, &h);
 	if (rc == 0 && h.seq != c->hull_seq) {
 		c->hull_seq = h.seq;
-		c->hull_bad = !isfinite(h.pressure_pa) || h.pressure_pa < HULL_MIN_PA || h.pressure_pa > HULL_MAX_PA ||
-			      !isfinite(h.temperature_c) || h.temperature_c < HULL_MIN_C || h.temperature_c > HULL_MAX_C;
+		/* Below the sensor's range or not a number: garbage.  Above it: a saturated reading,
+		 * "at least the ceiling", which is what a fast breach deep down reads; it must reach
+		 * the hull_pressure and hull_temp triggers, not be thrown away as garbage. */
+		c->hull_bad = !isfinite(h.pressure_pa) || h.pressure_pa < HULL_MIN_PA || !isfinite(h.temperature_c) ||
+			      h.temperature_c < HULL_MIN_C;
 		if (c->hull_bad) {
 			c->count.hull_rejected++;
 		} else {
-			c->hull_pressure_pa = h.pressure_pa;
-			c->hull_temp_c = h.temperature_c;
+			if (h.pressure_pa > HULL_MAX_PA || h.temperature_c > HULL_MAX_C)
+				c->count.hull_saturated++;
+			c->hull_pressure_pa = fmin(h.pressure_pa, HULL_MAX_PA);
+			c->hull_temp_c = fmin(h.temperature_c, HULL_MAX_C);
 			c->hull_seq_us = now_us;
 			c->hull_valid = true;
 		}
@@ -346,10 +380,13 @@ static void job_sensors(struct control *c, uint64_t now_us)
 	for (unsigned i = 0; i < DB_LEGS; i++) {
 		struct hal_motor_state m;
 		int rc = hal_motor_read(&c->hal->motor, i, &m);
+		c->drives_up &= (uint8_t)~(1u << i);
 		if (rc == 0) {
 			c->motor[i] = m;
-			if (m.status != HAL_MOTOR_FAULT)
+			if (m.status != HAL_MOTOR_FAULT) {
 				c->drive_ok_us[i] = now_us;
+				c->drives_up |= (uint8_t)(1u << i);
+			}
 			if (isfinite(m.temperature_c) && m.temperature_c > tmax)
 				tmax = m.temperature_c;
 		} else if (rc != -EAGAIN) {
@@ -358,10 +395,32 @@ static void job_sensors(struct control *c, uint64_t now_us)
 	}
 	c->max_drive_temp_c = tmax;
 	int v = 0;
-	c->leak = hal_gpio_get(&c->hal->gpio, HAL_GPIO_LEAK, &v) == 0 && v;
-	c->kill = hal_gpio_get(&c->hal->gpio, HAL_GPIO_KILL, &v) == 0 && v;
+	/* The leak input that cannot be read (a broken line, a vanished GPIO chip) is counted, and
+	 * after LEAK_UNREADABLE_TICKS in a row taken as water: surfacing is the safe side.  Not
+	 * wired at all (-ENODEV, a bench rig without a probe) reads dry.  An unreadable kill input
+	 * keeps its last value (counted): stopping every motor on a read error is not safer. */
+	int rc = hal_gpio_get(&c->hal->gpio, HAL_GPIO_LEAK, &v);
+	if (rc == 0) {
+		c->leak = v;
+		c->leak_read_fails = 0;
+	} else if (rc == -ENODEV) {
+		c->leak = false;
+	} else {
+		c->count.gpio_errors++;
+		if (++c->leak_read_fails >= LEAK_UNREADABLE_TICKS)
+			c->leak = true;
+	}
+	rc = hal_gpio_get(&c->hal->gpio, HAL_GPIO_KILL, &v);
+	if (rc == 0)
+		c->kill = v;
+	else if (rc != -ENODEV)
+		c->count.gpio_errors++;
 	struct hal_power_sample p;
-	if (hal_power_read(&c->hal->power, &p) == 0 && isfinite(p.battery_v) && p.battery_v > 0) {
+	int prc = hal_power_read(&c->hal->power, &p);
+	if (prc && prc != -EAGAIN)
+		c->count.power_errors++;
+	if (prc == 0 && isfinite(p.battery_v) && p.battery_v > 0) {
+		c->battery_ok_us = now_us;
 		if (!(c->battery_v > 0)) {
 			c->battery_v = p.battery_v;
 		} else {
@@ -434,6 +493,7 @@ static void job_safety(struct control *c, uint64_t now_us)
 		.depth_ok = c->depth_ok,
 		.depth_ok_us = c->depth_ok_us,
 		.battery_v = c->battery_v,
+		.battery_ok_us = c->battery_ok_us,
 		.depth_m = c->depth_m,
 		.max_drive_temp_c = c->max_drive_temp_c,
 		.roll_rad = c->roll_rad,

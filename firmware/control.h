@@ -36,6 +36,9 @@ struct control_counters {
 	uint64_t ticks;
 	uint64_t imu_errors, imu_rejected, depth_errors, depth_rejected, motor_errors;
 	uint64_t hull_errors, hull_rejected; /* hull sensor: read errors; NaN or out-of-range samples */
+	uint64_t hull_saturated;             /* samples at or past the sensor's ceiling (kept, clamped) */
+	uint64_t gpio_errors;                /* leak or kill input reads that failed */
+	uint64_t power_errors;     /* battery monitor: read errors (-ENODEV: none fitted) */
 	uint64_t link_dropped_tx;
 	uint64_t commands_refused;
 };
@@ -85,7 +88,11 @@ struct control {
 	uint64_t drive_ok_us[DB_LEGS];
 	double max_drive_temp_c;
 	bool leak, kill;
+	unsigned leak_read_fails; /* consecutive failed reads of the leak input */
 	double battery_v;      /* pack voltage, low-passed (BATTERY_TAU_S) */
+	uint64_t battery_ok_us; /* last valid measurement; 0: none yet */
+	uint8_t drives_up;     /* bit per leg: its last read answered without a fault */
+	char arm_why[96];      /* why arming was last refused (control_request_mode's *why) */
 	/* commands, with the time each was last refreshed */
 	double depth_target_m;
 	double surge_cmd, yaw_rate_cmd;

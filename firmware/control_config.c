@@ -13,7 +13,9 @@
 #define D(sec, key, field, lo, hi, def, help) {sec, key, DB_CONFIG_DOUBLE, OFF(field), 0, lo, hi, def, help}
 
 static const struct db_config_key keys[] = {
-	{"hal", "backend", DB_CONFIG_STRING, OFF(backend), SZ(backend), 0, 0, "sim", "sim | fake | host (fake devices, real clock, UDP link)"},
+	{"hal", "backend", DB_CONFIG_STRING, OFF(backend), SZ(backend), 0, 0, "sim", "sim | fake | host (fake devices, real clock, UDP link) | linux (the robot's devices)"},
+	{"hal", "hardware_file", DB_CONFIG_STRING, OFF(hardware_file), SZ(hardware_file), 0, 0, "config/hardware.ini",
+	 "linux backend: the devices to open (relative to the working directory)"},
 	{"hal", "sim_socket", DB_CONFIG_STRING, OFF(sim_socket), SZ(sim_socket), 0, 0,
 	 "/tmp/divebuddy-sim.sock", "path of the simulator's lockstep socket"},
 	D("loop", "rate_hz", rate_hz, 100, 1000, "1000", "control loop rate, Hz"),
@@ -65,6 +67,8 @@ static const struct db_config_key keys[] = {
 	D("failsafe", "battery_low_s", failsafe.battery_low_s, 0, 600, "5", "s"),
 	D("failsafe", "battery_critical_v", failsafe.battery_critical_v, 0, 60, "13.2", "V (3.3 V/cell)"),
 	D("failsafe", "battery_critical_s", failsafe.battery_critical_s, 0, 600, "2", "s"),
+	D("failsafe", "battery_timeout_s", failsafe.battery_timeout_s, 0, 600, "2",
+	  "s armed without a battery measurement: warn (the battery failsafes are blind); 0 off"),
 	D("failsafe", "depth_limit_m", failsafe.depth_limit_m, 0.5, 300, "12", "m"),
 	D("failsafe", "temp_warn_c", drive_temp_warn_c, 20, 200, "90", "C, a drive winding: warn"),
 	D("failsafe", "temp_limit_c", failsafe.temp_limit_c, 20, 200, "110", "C, a drive winding: surface"),

@@ -16,6 +16,7 @@ extern "C" {
 struct control_config {
 	char backend[16];
 	char sim_socket[108];
+	char hardware_file[256];   /* linux backend: config/hardware.ini */
 	double rate_hz;
 	int rt_priority;           /* SCHED_FIFO priority 1..99; 0 = normal scheduling */
 	int rt_cpu;                /* CPU to pin the loop to; -1 = any */

@@ -28,6 +28,8 @@ const struct failsafe_info failsafe_table[FS_COUNT] = {
 			      "hull pressure above surface_pressure_pa + hull_pressure_rise_pa for hull_pressure_s"},
 	[FS_HULL_TEMP] = {"hull_temp", FSA_SURFACE, false, "hull air above hull_temp_limit_c for hull_temp_s"},
 	[FS_HULL_SENSOR] = {"hull_sensor", FSA_WARN, false, "hull sensor invalid or stale for hull_timeout_s"},
+	[FS_BATTERY_SENSOR] = {"battery_sensor", FSA_WARN, false,
+			       "no battery measurement for battery_timeout_s: the battery failsafes are blind"},
 };
 
 const char *failsafe_action_name(enum failsafe_action a)
@@ -82,6 +84,8 @@ static uint32_t triggers(const struct failsafe *f, const struct failsafe_inputs 
 	bool have_v = in->battery_v > 0;
 	TRIG(FS_BATTERY_LOW, armed && have_v && in->battery_v < k->battery_low_v);
 	TRIG(FS_BATTERY_CRITICAL, armed && have_v && in->battery_v < k->battery_critical_v);
+	/* Without a measurement the two above can never fire: say so rather than stay silent. */
+	TRIG(FS_BATTERY_SENSOR, armed && k->battery_timeout_s > 0 && older(now, in->battery_ok_us, k->battery_timeout_s));
 	TRIG(FS_DEPTH_LIMIT, armed && in->depth_ok && in->depth_m > k->depth_limit_m);
 	TRIG(FS_TEMPERATURE, armed && in->max_drive_temp_c > k->temp_limit_c);
 	TRIG(FS_ATTITUDE, armed && in->imu_ok &&

@@ -39,6 +39,7 @@ enum failsafe_id {
 	FS_HULL_PRESSURE,    /* hull pressure above hull_pressure_max_pa for hull_pressure_s: surface */
 	FS_HULL_TEMP,        /* hull air above hull_temp_limit_c for hull_temp_s: surface */
 	FS_HULL_SENSOR,      /* no valid fresh hull sample for hull_timeout_s: warn */
+	FS_BATTERY_SENSOR,   /* armed without a battery measurement for battery_timeout_s: warn */
 	FS_COUNT
 };
 
@@ -63,6 +64,7 @@ struct failsafe_config {
 	double imu_timeout_s;
 	double depth_timeout_s, depth_stuck_s;
 	double battery_low_v, battery_low_s, battery_critical_v, battery_critical_s;
+	double battery_timeout_s;  /* armed this long without a measurement: warn; 0: off */
 	double depth_limit_m;
 	double temp_warn_c, temp_limit_c;
 	double attitude_limit_rad, attitude_s;
@@ -87,6 +89,7 @@ struct failsafe_inputs {
 	bool depth_ok;
 	uint64_t depth_ok_us;
 	double battery_v;          /* NaN or <= 0: not measured */
+	uint64_t battery_ok_us;    /* last valid measurement; 0: none yet */
 	double depth_m;
 	double max_drive_temp_c;
 	double roll_rad, pitch_rad;

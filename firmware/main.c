@@ -116,14 +116,16 @@ static void usage(FILE *f)
 		"\n"
 		"  -c, --config FILE     runtime configuration (default config/control.ini)\n"
 		"  -r, --robot FILE      robot description (default config/aqua.ini)\n"
-		"  -b, --backend NAME    HAL backend: sim | fake | host (overrides [hal] backend); host =\n"
-		"                        fake devices with the real clock and a real UDP link, to run\n"
-		"                        the stack in real time on a PC\n"
+		"  -b, --backend NAME    HAL backend: sim | fake | host | linux (overrides [hal] backend);\n"
+		"                        host = fake devices with the real clock and a real UDP link, to\n"
+		"                        run the stack in real time on a PC; linux = the robot's devices\n"
+		"      --hardware FILE   linux backend: the device wiring (overrides [hal] hardware_file,\n"
+		"                        default config/hardware.ini)\n"
 		"  -s, --sim-socket PATH simulator socket (overrides [hal] sim_socket)\n"
-		"      --udp-port [ADDR:]PORT  host backend: where MAVLink is received (default\n"
-		"                        " HAL_UDP_DEFAULT_BIND ")\n"
-		"      --udp-peer HOST:PORT    host backend: where telemetry goes (default\n"
-		"                        " HAL_UDP_DEFAULT_PEER ")\n"
+		"      --udp-port [ADDR:]PORT  host and linux backends: where MAVLink is received\n"
+		"                        (host default " HAL_UDP_DEFAULT_BIND "; linux: [link] bind)\n"
+		"      --udp-peer HOST:PORT    host and linux backends: where telemetry goes\n"
+		"                        (host default " HAL_UDP_DEFAULT_PEER "; linux: [link] peer)\n"
 		"      --rt-priority N   SCHED_FIFO priority 1..99, 0 = normal (overrides [loop] priority)\n"
 		"      --cpu N           pin the loop to CPU N, -1 = any (overrides [loop] cpu)\n"
 		"      --run-for S       stop after S seconds of loop time\n"
@@ -145,6 +147,7 @@ int main(int argc, char **argv)
 	const char *config_path = "config/control.ini", *robot_path = "config/aqua.ini";
 	const char *backend = NULL, *sim_socket = NULL, *key_file = NULL;
 	const char *udp_bind = NULL, *udp_peer = NULL, *stats_json = NULL, *bb_path = NULL;
+	const char *hardware = NULL;
 	bool allow_unsigned = false, quiet = false;
 	long rt_priority = LONG_MIN, rt_cpu = LONG_MIN;
 	double run_for_s = 0;
@@ -156,7 +159,7 @@ int main(int argc, char **argv)
 		{"udp-port", required_argument, 0, 'P'}, {"udp-peer", required_argument, 0, 'E'},
 		{"rt-priority", required_argument, 0, 'R'}, {"cpu", required_argument, 0, 'C'},
 		{"run-for", required_argument, 0, 'T'}, {"stats-json", required_argument, 0, 'J'},
-		{"blackbox", required_argument, 0, 'B'},
+		{"blackbox", required_argument, 0, 'B'}, {"hardware", required_argument, 0, 'H'},
 		{0, 0, 0, 0},
 	};
 	int o;
@@ -174,6 +177,7 @@ int main(int argc, char **argv)
 		case 'E': udp_peer = optarg; break;
 		case 'J': stats_json = optarg; break;
 		case 'B': bb_path = optarg; break;
+		case 'H': hardware = optarg; break;
 		case 'R':
 			if (parse_long(optarg, 0, 99, &rt_priority))
 				return bad_value("--rt-priority", optarg, "0..99");
@@ -227,15 +231,20 @@ int main(int argc, char **argv)
 	OVERRIDE(backend, backend);
 	OVERRIDE(sim_socket, sim_socket);
 	OVERRIDE(key_file, key_file);
+	OVERRIDE(hardware_file, hardware);
 	if (allow_unsigned)
 		cfg.allow_unsigned = true;
 	if (rt_priority != LONG_MIN)
 		cfg.rt_priority = (int)rt_priority;
 	if (rt_cpu != LONG_MIN)
 		cfg.rt_cpu = (int)rt_cpu;
-	bool host = !strcmp(cfg.backend, "host");
-	if ((udp_bind || udp_peer) && !host) {
-		fprintf(stderr, "divebuddy-control: --udp-port and --udp-peer need --backend host\n");
+	bool host = !strcmp(cfg.backend, "host"), linux_board = !strcmp(cfg.backend, "linux");
+	if ((udp_bind || udp_peer) && !host && !linux_board) {
+		fprintf(stderr, "divebuddy-control: --udp-port and --udp-peer need --backend host or linux\n");
+		return 2;
+	}
+	if (hardware && !linux_board) {
+		fprintf(stderr, "divebuddy-control: --hardware needs --backend linux\n");
 		return 2;
 	}
 
@@ -255,16 +264,23 @@ int main(int argc, char **argv)
 		return 2;
 	}
 
-	struct hal_board_config bcfg = {.backend = cfg.backend, .sim_socket = cfg.sim_socket};
+	struct hal_board_config bcfg = {.backend = cfg.backend, .sim_socket = cfg.sim_socket,
+					.hardware_file = cfg.hardware_file};
 	static struct hal_board board;
 	char herr[256];
-	/* The host board's UDP addresses are command-line only ([hal] has no keys for them yet). */
+	/* The host board's UDP addresses are command-line only ([hal] has no keys for them yet);
+	 * the linux board's are in its hardware file ([link]), and the flags override them. */
 	struct hal_udp_config ucfg = {.bind = udp_bind, .peer = udp_peer};
-	int rc = host ? hal_host_open_udp(&bcfg, &ucfg, &board, herr) : hal_board_open(&bcfg, &board, herr);
+	int rc = host		 ? hal_host_open_udp(&bcfg, &ucfg, &board, herr)
+		 : linux_board ? hal_linux_open_udp(&bcfg, &ucfg, &board, herr)
+			       : hal_board_open(&bcfg, &board, herr);
 	if (rc) {
 		fprintf(stderr, "divebuddy-control: %s\n", herr);
 		return rc == -EINVAL ? 2 : 1;
 	}
+	char desc[512];
+	if (linux_board && !quiet && hal_linux_describe(&board, desc, sizeof desc) == 0)
+		fprintf(stderr, "divebuddy-control: %s\n", desc);
 
 	struct timespec wall;
 	clock_gettime(CLOCK_REALTIME, &wall);

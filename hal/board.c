@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: Apache-2.0 */
 /* Backend selection by name at start-up: the one place that knows which backends exist, and
- * where a board is composed from more than one backend's devices (the host board). */
+ * where a board is composed from more than one backend's devices (the host board; the linux
+ * board, composed from config/hardware.ini, is hal/linux/board_linux.c). */
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -102,6 +103,7 @@ static const struct {
 	{"sim", hal_sim_open},
 	{"fake", hal_fake_open},
 	{"host", hal_host_open},
+	{"linux", hal_linux_open},
 };
 
 int hal_board_open(const struct hal_board_config *cfg, struct hal_board *b, char *err)
@@ -109,8 +111,8 @@ int hal_board_open(const struct hal_board_config *cfg, struct hal_board *b, char
 	for (size_t i = 0; i < sizeof backends / sizeof backends[0]; i++)
 		if (cfg->backend && !strcmp(cfg->backend, backends[i].name))
 			return backends[i].open(cfg, b, err);
-	snprintf(err, 256, "unknown HAL backend '%s' (known: sim, fake, host; the linux backend "
-		 "arrives with the hardware issue)", cfg->backend ? cfg->backend : "(none)");
+	snprintf(err, 256, "unknown HAL backend '%s' (known: sim, fake, host, linux)",
+		 cfg->backend ? cfg->backend : "(none)");
 	return -EINVAL;
 }
 

@@ -25,6 +25,7 @@
 #include "db_frame_ring.h"
 #include "db_mav.h"
 #include "db_robot.h"
+#include "hil_drives.h"
 #include "lockstep.h"
 #include "faults.h"
 #include "oled_png.h"
@@ -49,6 +50,8 @@ struct Options {
 	std::string run_dir = "build/run/sim", socket, truth, bindir, camera, frame_ring;
 	bool launch = false, no_vision = false, no_camera = false, record = false, quiet = false;
 	bool control_config_given = false;
+	std::string emulate_drives, drive_faults; // --emulate-drives IFACE: only the CAN drives (HIL)
+	double for_s = 0;
 	double speed = 0;
 	long seed = -1;
 	int cpu = -1; // -1: the CPU we start on; -2: any (no pinning)
@@ -83,6 +86,10 @@ void usage(FILE *f)
 		"  -t, --truth-log FILE     ground-truth CSV (default RUN_DIR/truth.csv)\n"
 		"      --seed N             override the scenario's seed\n"
 		"  -q, --quiet              no per-second status lines\n"
+		"      --emulate-drives IF  play only the six CiA 402 leg drives on CAN interface IF (HIL:\n"
+		"                           vcan0), ideal followers, for --for S seconds (0: until a signal)\n"
+		"      --drive-faults LIST  with --emulate-drives: 'T KIND LEG,...', KIND heartbeat_stop |\n"
+		"                           fault | silent\n"
 		"  -h, --help               this text\n"
 		"\n"
 		"Scenario file (INI; docs/simulator.md has every key):\n"
@@ -121,7 +128,7 @@ bool parse_double(const char *s, double &out)
 int parse_args(int argc, char **argv, Options &o)
 {
 	enum { OPT_CONTROL_CONFIG = 1000, OPT_BINDIR, OPT_NO_VISION, OPT_SEED, OPT_CAMERA, OPT_NO_CAMERA,
-	       OPT_RECORD, OPT_FRAME_RING, OPT_CPU };
+	       OPT_RECORD, OPT_FRAME_RING, OPT_CPU, OPT_EMULATE_DRIVES, OPT_DRIVE_FAULTS, OPT_FOR };
 	static const option opts[] = {
 		{"scenario", required_argument, nullptr, 'S'},
 		{"robot", required_argument, nullptr, 'r'},
@@ -134,6 +141,9 @@ int parse_args(int argc, char **argv, Options &o)
 		{"record", no_argument, nullptr, OPT_RECORD},
 		{"frame-ring", required_argument, nullptr, OPT_FRAME_RING},
 		{"cpu", required_argument, nullptr, OPT_CPU},
+		{"emulate-drives", required_argument, nullptr, OPT_EMULATE_DRIVES},
+		{"drive-faults", required_argument, nullptr, OPT_DRIVE_FAULTS},
+		{"for", required_argument, nullptr, OPT_FOR},
 		{"speed", required_argument, nullptr, 'x'},
 		{"run-dir", required_argument, nullptr, 'd'},
 		{"socket", required_argument, nullptr, 's'},
@@ -159,6 +169,14 @@ int parse_args(int argc, char **argv, Options &o)
 		case OPT_CAMERA: o.camera = optarg; break;
 		case OPT_NO_CAMERA: o.no_camera = true; break;
 		case OPT_RECORD: o.record = true; break;
+		case OPT_EMULATE_DRIVES: o.emulate_drives = optarg; break;
+		case OPT_DRIVE_FAULTS: o.drive_faults = optarg; break;
+		case OPT_FOR:
+			if (!parse_double(optarg, o.for_s) || o.for_s < 0 || o.for_s > 86400) {
+				std::fprintf(stderr, "divebuddy-sim: --for '%s': expected seconds in [0, 86400]\n", optarg);
+				return 2;
+			}
+			break;
 		case OPT_CPU: {
 			double v;
 			if (!std::strcmp(optarg, "any")) {
@@ -222,6 +240,8 @@ int parse_args(int argc, char **argv, Options &o)
 		usage(stderr);
 		return 2;
 	}
+	if (!o.emulate_drives.empty())
+		return 0; /* the drives alone: no scenario (main runs them) */
 	if (o.scenario.empty()) {
 		std::fprintf(stderr, "divebuddy-sim: --scenario FILE is required\n");
 		usage(stderr);
@@ -387,6 +407,8 @@ int main(int argc, char **argv)
 	Options o;
 	if (int rc = parse_args(argc, argv, o))
 		return rc;
+	if (!o.emulate_drives.empty())
+		return hil_emulate_drives(o.emulate_drives, o.for_s, o.drive_faults, o.quiet);
 	Scenario sc;
 	std::string err;
 	if (!scenario_load(o.scenario, sc, err)) {

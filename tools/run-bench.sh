@@ -57,6 +57,17 @@ PY
 rtf sim.rtf_physics config/scenarios/first-dive.ini
 rtf sim.rtf_camera config/scenarios/pool-diver.ini
 
+# CAN bus load from candump's timestamps while six emulated drives are enabled and held on
+# vcan0, in the HIL environment (QEMU here; test/hil/canopen_boot.sh): hil.can_bus_load as
+# measured (goal <= 0.70) and per SYNC cycle at the configured 250 Hz.
+if tools/hil/run --build "$build" test/hil/canopen_boot.sh > "$tmp/hil.log" 2>&1; then
+  read -r sync_hz load load_250 < "$build/hil/artefacts/canopen_boot.load"
+  printf '{"name": "hil.can_bus_load", "value": %s, "unit": "of 1 Mbit/s", "sync_hz": %s}\n' "$load" "$sync_hz" >> "$results"
+  printf '{"name": "hil.can_bus_load_per_cycle", "value": %s, "unit": "of 1 Mbit/s at 250 Hz SYNC"}\n' "$load_250" >> "$results"
+else
+  echo "bench: hil canopen_boot failed (no hil.can_bus_load):"; tail -20 "$tmp/hil.log"
+fi
+
 # The control loop in real time against cyclictest in the same run, with and without a MAVLink
 # flood, and its instructions per tick under callgrind (about 80 s; see the script).
 tools/bench-rt.sh "$build" "$results"

@@ -35,6 +35,8 @@ static int fake_gpio_get(struct hal_gpio *g, enum hal_gpio_line line, int *value
 	struct hal_fake *f = g->priv;
 	if ((unsigned)line >= HAL_GPIO_LINES)
 		return -EINVAL;
+	if (f->gpio_rc[line])
+		return f->gpio_rc[line];
 	*value = f->gpio[line];
 	return 0;
 }

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: Apache-2.0 */
 /*
  * A board: every device the control stack uses, all from one backend chosen at start-up by
- * configuration ([hal] backend = sim | fake), never by #ifdef in control logic.
+ * configuration ([hal] backend = sim | fake | host | linux), never by #ifdef in control logic.
  */
 #ifndef HAL_H
 #define HAL_H
@@ -38,14 +38,19 @@ struct hal_board {
 	void *priv;
 };
 
+/* The linux board's device wiring when hardware_file is NULL or "" (config/hardware.ini). */
+#define HAL_DEFAULT_HARDWARE_FILE "config/hardware.ini"
+
 struct hal_board_config {
-	const char *backend;     /* "sim" or "fake" */
-	const char *sim_socket;  /* sim: the simulator's lockstep socket path */
+	const char *backend;       /* "sim", "fake", "host" or "linux" */
+	const char *sim_socket;    /* sim: the simulator's lockstep socket path */
+	const char *hardware_file; /* linux: the devices to open; NULL: HAL_DEFAULT_HARDWARE_FILE */
 };
 
 /*
  * Open every device of the chosen backend.  Returns 0, -EINVAL unknown backend (err says which
- * exist), or the backend's error (-ECONNREFUSED: no simulator listening).  err: 256 bytes.
+ * exist), or the backend's error (-ECONNREFUSED: no simulator listening; linux: the failing
+ * device's -errno, or -EINVAL / -ENOENT for its hardware file).  err: 256 bytes.
  */
 int hal_board_open(const struct hal_board_config *cfg, struct hal_board *b, char *err);
 void hal_board_close(struct hal_board *b);

@@ -4,6 +4,8 @@
 #ifndef HAL_BACKENDS_H
 #define HAL_BACKENDS_H
 
+#include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #include "hal.h"
@@ -59,6 +61,37 @@ int hal_host_open_udp(const struct hal_board_config *cfg, const struct hal_udp_c
 int hal_host_open(const struct hal_board_config *cfg, struct hal_board *b, char *err);
 /* The fake devices behind a host board (to script sensors in tests), or NULL for another board. */
 struct hal_fake *hal_host_fake(struct hal_board *b);
+
+/* ---- the linux board: the robot's real devices (hal/linux/board_linux.c) ------------------- */
+
+/*
+ * Open every device config/hardware.ini (cfg->hardware_file) enables: CANopen drives on
+ * SocketCAN, the MIP IMU, MS5837 depth, MS5611 hull barometer, SSD1306 OLED, libgpiod lines,
+ * serial console, gpsd, the UDP link ([link], or udp's non-NULL fields), the CLOCK_MONOTONIC
+ * clock.  A disabled device answers -ENODEV (the display and console drop and count instead);
+ * the battery monitor is not fitted (power reads -ENODEV, docs/hardware.md).  The CANopen
+ * master starts here and is processed by the clock after each wake-up.  On failure nothing
+ * stays open and err says "hardware [device]: what failed".
+ * @retval -EINVAL / -ENOENT the hardware file is invalid / missing (err: file:line: [section] key)
+ * @retval -EAFNOSUPPORT     [can] enabled on a kernel without CAN
+ * @retval -ENODEV           no such CAN interface
+ * @retval -ENOENT           no such device node (serial line, i2c bus, gpio chip)
+ * @retval -errno            another failure of the named device (-ETIMEDOUT: the IMU is silent)
+ */
+int hal_linux_open(const struct hal_board_config *cfg, struct hal_board *b, char *err);
+int hal_linux_open_udp(const struct hal_board_config *cfg, const struct hal_udp_config *udp,
+		       struct hal_board *b, char *err);
+/* One line saying which device is where and what is disabled; -ENOTSUP for another board. */
+int hal_linux_describe(const struct hal_board *b, char *buf, size_t len);
+
+struct hal_linux_stats {
+	bool can_open;          /* [can] enabled and its interface opened */
+	bool drives_ready;      /* every drive configured and operational */
+	uint64_t imu_samples;   /* published by the IMU backend */
+	uint64_t display_dropped, console_dropped; /* by the absent display / console */
+};
+/* Counters for reports and tests (not every tick); -ENOTSUP for another board. */
+int hal_linux_get_stats(const struct hal_board *b, struct hal_linux_stats *out);
 
 #ifdef __cplusplus
 }

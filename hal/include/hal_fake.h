@@ -39,6 +39,7 @@ struct hal_fake {
 	struct hal_gps_fix gps;
 	int gps_rc;
 	int gpio[HAL_GPIO_LINES];
+	int gpio_rc[HAL_GPIO_LINES];   /* nonzero: get of that line returns it (-EIO, -ENODEV) */
 
 	/* motors: enable state and the last command per leg, with a count */
 	bool motor_enabled[HAL_MOTOR_LEGS];

@@ -8,8 +8,9 @@
  *
  * On the robot: an MS5611-class barometer (or a BMP388/390) on the PC104's i2c bus.  Its range
  * must reach well above the surface pressure the hull is sealed at: the failsafe's limit is
- * 15 kPa above it, and a BMP280 (300..1100 hPa) would saturate below that.  The Linux backend
- * comes with the hardware issue; until then the sim and fake backends provide it.
+ * 15 kPa above it, and a BMP280 (300..1100 hPa) would saturate below that.  Backends: the
+ * MS5611 on I2C (hal/linux/hull_ms5611.c, the linux board), the simulator's hull model and the
+ * fake.
  */
 #ifndef HAL_HULL_H
 #define HAL_HULL_H

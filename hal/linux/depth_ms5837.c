@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: Apache-2.0 */
 #include "depth_ms5837.h"
+#include "te_baro.h"
 
 #include <errno.h>
 #include <math.h>
@@ -10,7 +11,6 @@
 #include <string.h>
 #include <time.h>
 
-#define RESET_WAIT_US 10000 /* datasheet: the PROM reloads within 2.8 ms of a reset */
 
 struct ms5837 {
 	struct i2c_bus bus;
@@ -96,27 +96,6 @@ bool ms5837_compute(const uint16_t c[7], uint32_t d1, uint32_t d2, double *press
 	return true;
 }
 
-static void sleep_us(unsigned us)
-{
-	struct timespec ts = {.tv_sec = us / 1000000u, .tv_nsec = (long)(us % 1000000u) * 1000};
-	while (clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, &ts) == EINTR)
-		;
-}
-
-static int adc(struct ms5837 *s, uint8_t cmd, uint32_t *out)
-{
-	int rc = i2c_bus_command(s->io, s->addr, cmd);
-	if (rc)
-		return rc;
-	sleep_us(s->conv_us);
-	uint8_t b[3];
-	rc = i2c_bus_read_block(s->io, s->addr, MS5837_CMD_ADC_READ, b, 3);
-	if (rc)
-		return rc;
-	*out = (uint32_t)b[0] << 16 | (uint32_t)b[1] << 8 | b[2];
-	return 0;
-}
-
 static uint64_t bits(double v)
 {
 	uint64_t u;
@@ -151,9 +130,9 @@ static void *worker(void *arg)
 	clock_gettime(CLOCK_MONOTONIC, &next);
 	while (!atomic_load(&s->stop)) {
 		uint32_t d1 = 0, d2 = 0;
-		int rc = adc(s, (uint8_t)(MS5837_CMD_D1 + 2 * s->osr_index), &d1);
+		int rc = te_baro_convert(s->io, s->addr, (uint8_t)(MS5837_CMD_D1 + 2 * s->osr_index), s->conv_us, &d1);
 		if (!rc)
-			rc = adc(s, (uint8_t)(MS5837_CMD_D2 + 2 * s->osr_index), &d2);
+			rc = te_baro_convert(s->io, s->addr, (uint8_t)(MS5837_CMD_D2 + 2 * s->osr_index), s->conv_us, &d2);
 		double p, t;
 		if (rc) {
 			atomic_fetch_add(&s->bus_errors, 1);
@@ -228,22 +207,10 @@ int ms5837_open(struct ms5837 **out, const struct ms5837_config *cfg, struct i2c
 		}
 		s->io = &s->bus;
 	}
-	int rc = i2c_bus_command(s->io, s->addr, MS5837_CMD_RESET);
+	int rc = te_baro_reset_read_prom(s->io, s->addr, s->prom, 7, "MS5837", err);
 	if (rc) {
-		snprintf(err, 256, "MS5837: no answer at address 0x%02x: %s (wiring, address?)", s->addr, strerror(-rc));
 		ms5837_close(s);
-		return -EIO;
-	}
-	sleep_us(RESET_WAIT_US);
-	for (int i = 0; i < 7; i++) {
-		uint8_t b[2];
-		rc = i2c_bus_read_block(s->io, s->addr, (uint8_t)(MS5837_CMD_PROM + 2 * i), b, 2);
-		if (rc) {
-			snprintf(err, 256, "MS5837: PROM word %d read failed: %s", i, strerror(-rc));
-			ms5837_close(s);
-			return -EIO;
-		}
-		s->prom[i] = (uint16_t)(b[0] << 8 | b[1]);
+		return rc;
 	}
 	uint8_t want = (uint8_t)(s->prom[0] >> 12), got = ms5837_crc4(s->prom);
 	if (want != got) {

@@ -67,7 +67,7 @@ int main(int argc, char **argv)
 		die("config/aqua.ini", err);
 	if (control_config_load("config/control.ini", &cfg, err))
 		die("config/control.ini", err);
-	hal_board_config bc{"fake", nullptr};
+	hal_board_config bc{"fake", nullptr, nullptr};
 	static hal_board board;
 	char herr[256];
 	if (hal_board_open(&bc, &board, herr))

@@ -50,7 +50,7 @@ void BM_ControlTick(benchmark::State &state)
 	if (control_config_load("config/control.ini", &cfg, err))
 		std::abort();
 	cfg.allow_unsigned = true;
-	hal_board_config bc{"fake", nullptr};
+	hal_board_config bc{"fake", nullptr, nullptr};
 	hal_board b;
 	char herr[256];
 	if (hal_board_open(&bc, &b, herr))

@@ -57,7 +57,7 @@ class Control : public ::testing::Test {
 protected:
 	void SetUp() override
 	{
-		const hal_board_config bc = {"fake", nullptr};
+		const hal_board_config bc = {"fake", nullptr, nullptr};
 		char err[512] = "";
 		ASSERT_EQ(hal_board_open(&bc, &board_, err), 0) << err;
 		opened_ = true;
@@ -1055,6 +1055,40 @@ TEST_F(Control, HullTemperatureSurfacesWithinItsTimeBound)
 	EXPECT_TRUE(c_.fsr.raised & (1u << FS_TEMPERATURE));
 }
 
+// A breach deep down takes the air past the barometer's ceiling within a sample: a saturated
+// reading is "at least the ceiling" and surfaces the robot, it is not garbage to be dropped
+// (the review found it dropped, leaving only a warning).
+TEST_F(Control, HullPressurePastTheSensorCeilingSurfaces)
+{
+	DIVING();
+	fake_->hull.pressure_pa = 150000; // over HULL_MAX_PA (130 kPa): saturated
+	run_alive(cfg_.failsafe.hull_pressure_s + 0.3);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << console();
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_HULL_PRESSURE));
+	EXPECT_GT(c_.hull_pressure_pa, cfg_.failsafe.hull_pressure_max_pa) << "kept, clamped to the ceiling";
+	EXPECT_GE(c_.count.hull_saturated, 10u);
+	EXPECT_EQ(c_.count.hull_rejected, 0u);
+}
+
+// A leak input that cannot be read is taken as water after LEAK_UNREADABLE_TICKS (100 ms); one
+// that is not wired (-ENODEV) reads dry; an unreadable kill switch keeps its last value.
+TEST_F(Control, UnreadableLeakInputSurfacesUnwiredReadsDry)
+{
+	DIVING();
+	fake_->gpio_rc[HAL_GPIO_LEAK] = -ENODEV;
+	fake_->gpio_rc[HAL_GPIO_KILL] = -EIO;
+	run_alive(1.0);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "not wired: no leak; kill unreadable: unchanged";
+	EXPECT_FALSE(c_.kill);
+	EXPECT_GE(c_.count.gpio_errors, 1000u) << "the kill input's failed reads";
+	fake_->gpio_rc[HAL_GPIO_LEAK] = -EIO;
+	run(98);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "a read error or two is not water";
+	run(5);
+	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "100 failed reads in a row: taken as a leak";
+	EXPECT_TRUE(c_.fsr.raised & (1u << FS_LEAK));
+}
+
 TEST_F(Control, HullSensorBadOrStaleIsCountedAndWarnedNotActedOn)
 {
 	DIVING();
@@ -1066,7 +1100,7 @@ TEST_F(Control, HullSensorBadOrStaleIsCountedAndWarnedNotActedOn)
 	EXPECT_LE(c_.count.hull_rejected - before, 6u) << "one per new sample, not per tick";
 	EXPECT_FALSE(c_.hull_ok);
 	EXPECT_EQ(c_.hull_pressure_pa, 101325.0) << "the last valid sample stays";
-	fake_->hull.pressure_pa = 5e6;
+	fake_->hull.pressure_pa = 2000; // below any barometer's range: garbage, not a vacuum
 	run_alive(0.8);
 	EXPECT_TRUE(c_.fsr.raised & (1u << FS_HULL_SENSOR)) << "invalid for hull_timeout_s: warn";
 	EXPECT_EQ(c_.mode, CONTROL_MODE_SWIM) << "a warning changes nothing";

@@ -215,7 +215,7 @@ Frame sample_frame()
 
 TEST(OledPng, FakeDisplaySavesTheLastFramePresented)
 {
-	const hal_board_config bc = {"fake", nullptr};
+	const hal_board_config bc = {"fake", nullptr, nullptr};
 	hal_board board;
 	char err[512] = "";
 	ASSERT_EQ(hal_board_open(&bc, &board, err), 0) << err;

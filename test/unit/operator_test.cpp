@@ -330,7 +330,7 @@ TEST_F(Operator, RenderedScreenThroughTheFakeDisplayToPng)
 	ev(OPERATOR_PROGRAM, "FORWARD 3 S");
 	ev(OPERATOR_PROMPT, "GO? YES/NO");
 
-	const hal_board_config bc = {"fake", nullptr};
+	const hal_board_config bc = {"fake", nullptr, nullptr};
 	hal_board board;
 	char err[512] = "";
 	ASSERT_EQ(hal_board_open(&bc, &board, err), 0) << err;

@@ -58,7 +58,7 @@ class Schedule : public ::testing::Test {
 protected:
 	void SetUp() override
 	{
-		const hal_board_config bc = {"fake", nullptr};
+		const hal_board_config bc = {"fake", nullptr, nullptr};
 		char err[256] = "";
 		ASSERT_EQ(hal_board_open(&bc, &board_, err), 0) << err;
 		script_.f = hal_fake_of(&board_);
@@ -362,7 +362,7 @@ protected:
 		ASSERT_GE(peer_fd_, 0);
 		std::string peer = "127.0.0.1:" + std::to_string(peer_port_);
 		hal_udp_config u = {"127.0.0.1:0", peer.c_str(), rcvbuf_};
-		const hal_board_config bc = {"host", nullptr};
+		const hal_board_config bc = {"host", nullptr, nullptr};
 		char err[256] = "";
 		ASSERT_EQ(hal_host_open_udp(&bc, &u, &board_, err), 0) << err;
 		opened_ = true;
@@ -395,7 +395,7 @@ TEST_F(HostBoard, OpensByNameWithTheDefaults)
 {
 	// hal_board_open("host") binds HAL_UDP_DEFAULT_BIND; that port may be taken on a shared
 	// machine, which is the only acceptable failure.
-	const hal_board_config bc = {"host", nullptr};
+	const hal_board_config bc = {"host", nullptr, nullptr};
 	hal_board b;
 	char err[256] = "";
 	int rc = hal_board_open(&bc, &b, err);
@@ -411,7 +411,7 @@ TEST_F(HostBoard, OpensByNameWithTheDefaults)
 
 TEST_F(HostBoard, BadAddressesAreRefusedWithTheReason)
 {
-	const hal_board_config bc = {"host", nullptr};
+	const hal_board_config bc = {"host", nullptr, nullptr};
 	hal_board b;
 	char err[256] = "";
 	hal_udp_config bad_bind = {"nohost:x", nullptr, 0};
