@@ -1,7 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "hil_drives.h"
 
+#include <cerrno>
 #include <csignal>
+#include <cstring>
+#include <fcntl.h>
+#include <pty.h>
+#include <termios.h>
+#include <unistd.h>
 #include <cstdio>
 #include <ctime>
 #include <memory>
@@ -11,6 +17,13 @@
 #include "../hal/linux/can_socketcan.h"
 #include "../hal/linux/canopen_master.h"
 #include "cia402_drive.h"
+#include "i2c_host.h"
+#include "mip_imu.h"
+#include "ms5837_emu.h"
+#include "oled_png.h"
+#include "ssd1306_emu.h"
+#include "../hal/linux/depth_ms5837.h"
+#include "../hal/linux/display_ssd1306.h"
 
 namespace db::sim {
 
@@ -33,8 +46,36 @@ struct ScriptedFault {
 };
 } // namespace
 
-int hil_emulate_drives(const std::string &iface, double seconds, const std::string &faults, bool quiet)
+namespace {
+// A pty whose other end is reachable at link (a symlink to /dev/pts/N), raw, non-blocking.
+bool make_pty(const std::string &link, int &master, std::string &err)
 {
+	int slave = -1;
+	char name[128];
+	if (openpty(&master, &slave, name, nullptr, nullptr)) {
+		err = "openpty: " + std::string(std::strerror(errno));
+		return false;
+	}
+	termios t;
+	tcgetattr(master, &t);
+	cfmakeraw(&t);
+	tcsetattr(master, TCSANOW, &t);
+	fcntl(master, F_SETFL, fcntl(master, F_GETFL) | O_NONBLOCK);
+	close(slave); // the control stack opens it by name; the master stays readable meanwhile
+	unlink(link.c_str());
+	if (symlink(name, link.c_str())) {
+		err = "symlink " + link + ": " + std::strerror(errno);
+		return false;
+	}
+	return true;
+}
+} // namespace
+
+int hil_emulate(const HilEmulation &o)
+{
+	const std::string &iface = o.can_iface, &faults = o.drive_faults;
+	const double seconds = o.seconds;
+	const bool quiet = o.quiet;
 	std::vector<ScriptedFault> script;
 	std::istringstream fs(faults);
 	for (std::string item; std::getline(fs, item, ',');) {
@@ -56,7 +97,8 @@ int hil_emulate_drives(const std::string &iface, double seconds, const std::stri
 	// every frame the others send (the kernel's loopback), never its own.
 	static can_socketcan can[CANOPEN_MAX_NODES];
 	char err[CAN_SOCKETCAN_ERR_LEN];
-	for (unsigned i = 0; i < mc.n_nodes; i++)
+	const unsigned n_drives = iface.empty() ? 0 : mc.n_nodes;
+	for (unsigned i = 0; i < n_drives; i++)
 		if (can_socketcan_open(&can[i], iface.c_str(), (int64_t)t0, 0, err)) {
 			std::fprintf(stderr, "divebuddy-sim: %s\n", err);
 			for (unsigned k = 0; k < i; k++)
@@ -64,7 +106,7 @@ int hil_emulate_drives(const std::string &iface, double seconds, const std::stri
 			return 1;
 		}
 	std::vector<std::unique_ptr<Cia402Drive>> drives;
-	for (unsigned i = 0; i < mc.n_nodes; i++) {
+	for (unsigned i = 0; i < n_drives; i++) {
 		Cia402Drive::Params p;
 		p.node_id = mc.node_id[i];
 		p.device_name = "divebuddy-sim leg drive " + std::to_string(i);
@@ -73,14 +115,40 @@ int hil_emulate_drives(const std::string &iface, double seconds, const std::stri
 		p.direction = mc.direction[i];
 		drives.emplace_back(new Cia402Drive(&can[i].port, p));
 	}
+	// The serial and I2C devices.
+	int imu_fd = -1, console_fd = -1;
+	std::unique_ptr<MipImuEmulator> imu;
+	Ms5837Emulator depth;
+	Ssd1306Emulator oled;
+	I2cHost i2c;
+	MipImuTruth truth; // level, at rest: the defaults
+	depth.set(101325.0 + 997.0 * 9.80665 * o.depth_m, 18.0);
+	if (!o.device_dir.empty()) {
+		std::string e;
+		if (!make_pty(o.device_dir + "/imu", imu_fd, e) || !make_pty(o.device_dir + "/console", console_fd, e)) {
+			std::fprintf(stderr, "divebuddy-sim: %s\n", e.c_str());
+			return 1;
+		}
+		imu.reset(new MipImuEmulator(imu_fd));
+		i2c.attach(MS5837_ADDR, depth.bus());
+		i2c.attach(SSD1306_ADDR, oled.bus());
+		if (!i2c.start(o.device_dir + "/i2c.sock", e)) {
+			std::fprintf(stderr, "divebuddy-sim: %s\n", e.c_str());
+			return 1;
+		}
+	}
+	std::string console_line;
 	std::signal(SIGINT, on_signal);
 	std::signal(SIGTERM, on_signal);
 	uint64_t now = 0;
 	for (auto &d : drives)
 		d->power_on(now);
-	if (!quiet)
+	if (!quiet && n_drives)
 		std::printf("divebuddy-sim: %zu CiA 402 drives on %s (node ids %u..%u)\n", drives.size(), iface.c_str(),
 			    mc.node_id[0], mc.node_id[mc.n_nodes - 1]);
+	if (!quiet && imu)
+		std::printf("divebuddy-sim: devices in %s: imu, console (ptys), i2c.sock (MS5837 0x76, SSD1306 0x3c)\n",
+			    o.device_dir.c_str());
 	std::fflush(stdout);
 	timespec next;
 	clock_gettime(CLOCK_MONOTONIC, &next);
@@ -108,9 +176,38 @@ int hil_emulate_drives(const std::string &iface, double seconds, const std::stri
 			}
 		for (auto &d : drives)
 			d->process(now);
+		if (imu)
+			imu->poll(now, truth);
+		// The operator console: what the control stack writes, a line at a time.
+		char buf[256];
+		ssize_t r;
+		while (console_fd >= 0 && (r = ::read(console_fd, buf, sizeof buf)) > 0)
+			for (ssize_t k = 0; k < r; k++) {
+				if (buf[k] == '\n' || buf[k] == '\r') {
+					if (!console_line.empty())
+						std::printf("[control] %s\n", console_line.c_str());
+					console_line.clear();
+				} else if (console_line.size() < 200) {
+					console_line += buf[k];
+				}
+			}
+		std::fflush(stdout);
+	}
+	if (imu) {
+		uint8_t fb[HAL_DISPLAY_FB_BYTES];
+		oled.ram(fb);
+		std::string e;
+		if (!oled_save_png(fb, o.device_dir + "/oled.png", e))
+			std::fprintf(stderr, "divebuddy-sim: %s\n", e.c_str());
+		std::printf("divebuddy-sim: imu packets %llu, oled data bytes %llu, i2c transactions %llu\n",
+			    (unsigned long long)imu->stats().packets_sent, (unsigned long long)oled.data_bytes(),
+			    (unsigned long long)i2c.transactions());
+		i2c.stop();
+		close(imu_fd);
+		close(console_fd);
 	}
 	drives.clear();
-	for (unsigned i = 0; i < mc.n_nodes; i++)
+	for (unsigned i = 0; i < n_drives; i++)
 		can_socketcan_close(&can[i]);
 	return 0;
 }

@@ -11,7 +11,7 @@
 
 #include "../hal/linux/i2c_sock.h"
 
-namespace sim {
+namespace db::sim {
 
 I2cHost::~I2cHost()
 {
@@ -120,4 +120,4 @@ void I2cHost::serve()
 		close(c);
 }
 
-} // namespace sim
+} // namespace db::sim

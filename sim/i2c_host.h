@@ -17,7 +17,7 @@
 
 #include "../hal/linux/i2c_bus.h"
 
-namespace sim {
+namespace db::sim {
 
 class I2cHost {
 public:
@@ -45,6 +45,6 @@ private:
 	std::atomic<uint64_t> transactions_{0}, bad_{0};
 };
 
-} // namespace sim
+} // namespace db::sim
 
 #endif

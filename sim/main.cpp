@@ -50,7 +50,7 @@ struct Options {
 	std::string run_dir = "build/run/sim", socket, truth, bindir, camera, frame_ring;
 	bool launch = false, no_vision = false, no_camera = false, record = false, quiet = false;
 	bool control_config_given = false;
-	std::string emulate_drives, drive_faults; // --emulate-drives IFACE: only the CAN drives (HIL)
+	std::string emulate_drives, emulate_devices, drive_faults; // HIL: play the hardware only
 	double for_s = 0;
 	double speed = 0;
 	long seed = -1;
@@ -90,6 +90,10 @@ void usage(FILE *f)
 		"                           vcan0), ideal followers, for --for S seconds (0: until a signal)\n"
 		"      --drive-faults LIST  with --emulate-drives: 'T KIND LEG,...', KIND heartbeat_stop |\n"
 		"                           fault | silent\n"
+		"      --emulate-devices D  play the IMU and the console on ptys D/imu and D/console, the\n"
+		"                           MS5837 and SSD1306 behind D/i2c.sock (hardware.ini: bus =\n"
+		"                           sim:D/i2c.sock), a level robot at rest; the console's lines\n"
+		"                           are printed as [control] LINE, the OLED saved to D/oled.png\n"
 		"  -h, --help               this text\n"
 		"\n"
 		"Scenario file (INI; docs/simulator.md has every key):\n"
@@ -128,7 +132,7 @@ bool parse_double(const char *s, double &out)
 int parse_args(int argc, char **argv, Options &o)
 {
 	enum { OPT_CONTROL_CONFIG = 1000, OPT_BINDIR, OPT_NO_VISION, OPT_SEED, OPT_CAMERA, OPT_NO_CAMERA,
-	       OPT_RECORD, OPT_FRAME_RING, OPT_CPU, OPT_EMULATE_DRIVES, OPT_DRIVE_FAULTS, OPT_FOR };
+	       OPT_RECORD, OPT_FRAME_RING, OPT_CPU, OPT_EMULATE_DRIVES, OPT_DRIVE_FAULTS, OPT_FOR, OPT_EMULATE_DEVICES };
 	static const option opts[] = {
 		{"scenario", required_argument, nullptr, 'S'},
 		{"robot", required_argument, nullptr, 'r'},
@@ -142,6 +146,7 @@ int parse_args(int argc, char **argv, Options &o)
 		{"frame-ring", required_argument, nullptr, OPT_FRAME_RING},
 		{"cpu", required_argument, nullptr, OPT_CPU},
 		{"emulate-drives", required_argument, nullptr, OPT_EMULATE_DRIVES},
+		{"emulate-devices", required_argument, nullptr, OPT_EMULATE_DEVICES},
 		{"drive-faults", required_argument, nullptr, OPT_DRIVE_FAULTS},
 		{"for", required_argument, nullptr, OPT_FOR},
 		{"speed", required_argument, nullptr, 'x'},
@@ -170,6 +175,7 @@ int parse_args(int argc, char **argv, Options &o)
 		case OPT_NO_CAMERA: o.no_camera = true; break;
 		case OPT_RECORD: o.record = true; break;
 		case OPT_EMULATE_DRIVES: o.emulate_drives = optarg; break;
+		case OPT_EMULATE_DEVICES: o.emulate_devices = optarg; break;
 		case OPT_DRIVE_FAULTS: o.drive_faults = optarg; break;
 		case OPT_FOR:
 			if (!parse_double(optarg, o.for_s) || o.for_s < 0 || o.for_s > 86400) {
@@ -240,8 +246,8 @@ int parse_args(int argc, char **argv, Options &o)
 		usage(stderr);
 		return 2;
 	}
-	if (!o.emulate_drives.empty())
-		return 0; /* the drives alone: no scenario (main runs them) */
+	if (!o.emulate_drives.empty() || !o.emulate_devices.empty())
+		return 0; /* the hardware alone: no scenario (main runs it) */
 	if (o.scenario.empty()) {
 		std::fprintf(stderr, "divebuddy-sim: --scenario FILE is required\n");
 		usage(stderr);
@@ -407,8 +413,15 @@ int main(int argc, char **argv)
 	Options o;
 	if (int rc = parse_args(argc, argv, o))
 		return rc;
-	if (!o.emulate_drives.empty())
-		return hil_emulate_drives(o.emulate_drives, o.for_s, o.drive_faults, o.quiet);
+	if (!o.emulate_drives.empty() || !o.emulate_devices.empty()) {
+		HilEmulation h;
+		h.can_iface = o.emulate_drives;
+		h.device_dir = o.emulate_devices;
+		h.seconds = o.for_s;
+		h.drive_faults = o.drive_faults;
+		h.quiet = o.quiet;
+		return hil_emulate(h);
+	}
 	Scenario sc;
 	std::string err;
 	if (!scenario_load(o.scenario, sc, err)) {

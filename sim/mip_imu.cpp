@@ -5,7 +5,7 @@
 #include <cmath>
 #include <unistd.h>
 
-namespace sim {
+namespace db::sim {
 
 namespace {
 constexpr double kG = 9.80665;
@@ -168,4 +168,4 @@ void MipImuEmulator::inject_garbage(size_t bytes, uint32_t seed)
 	}
 }
 
-} // namespace sim
+} // namespace db::sim

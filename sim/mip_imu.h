@@ -16,7 +16,7 @@
 
 #include "db_mip.h"
 
-namespace sim {
+namespace db::sim {
 
 // What the sensor measures, in its own conventions (hal_imu.h): FRD body, NED world.
 struct MipImuTruth {
@@ -75,6 +75,6 @@ private:
 	std::mt19937 rng_;
 };
 
-} // namespace sim
+} // namespace db::sim
 
 #endif

@@ -5,7 +5,7 @@
 
 #include "../hal/linux/depth_ms5837.h"
 
-namespace sim {
+namespace db::sim {
 
 namespace {
 // The datasheet's example calibration (MS5837-30BA, C1..C6); word 0 carries the CRC-4.
@@ -146,4 +146,4 @@ int Ms5837Emulator::op_write_block(i2c_bus *, uint8_t, uint8_t, const uint8_t *,
 	return -EIO; // the MS5837 takes no data bytes
 }
 
-} // namespace sim
+} // namespace db::sim

@@ -16,7 +16,7 @@
 
 #include "../hal/linux/i2c_bus.h"
 
-namespace sim {
+namespace db::sim {
 
 class Ms5837Emulator {
 public:
@@ -46,6 +46,6 @@ private:
 	uint64_t conversions_ = 0;
 };
 
-} // namespace sim
+} // namespace db::sim
 
 #endif

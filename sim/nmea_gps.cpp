@@ -7,7 +7,7 @@
 #include <ctime>
 #include <unistd.h>
 
-namespace sim {
+namespace db::sim {
 
 namespace {
 // ddmm.mmmmm / dddmm.mmmmm and the hemisphere.
@@ -124,4 +124,4 @@ void NmeaGpsEmulator::inject_garbage(size_t bytes)
 	send(g);
 }
 
-} // namespace sim
+} // namespace db::sim

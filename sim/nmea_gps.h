@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <string>
 
-namespace sim {
+namespace db::sim {
 
 struct NmeaGpsTruth {
 	bool sky = true;            // antenna above water
@@ -48,6 +48,6 @@ private:
 	uint32_t garbage_state_ = 12345;
 };
 
-} // namespace sim
+} // namespace db::sim
 
 #endif

@@ -8,7 +8,7 @@
 
 #include "../hal/linux/display_ssd1306.h"
 
-namespace sim {
+namespace db::sim {
 
 namespace {
 // Argument bytes of each multi-byte command (SSD1306 datasheet, command table).
@@ -182,4 +182,4 @@ int Ssd1306Emulator::op_write_block(i2c_bus *b, uint8_t addr, uint8_t control, c
 	return 0;
 }
 
-} // namespace sim
+} // namespace db::sim

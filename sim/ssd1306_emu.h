@@ -14,7 +14,7 @@
 #include "../hal/linux/i2c_bus.h"
 #include "hal_display.h"
 
-namespace sim {
+namespace db::sim {
 
 class Ssd1306Emulator {
 public:
@@ -51,6 +51,6 @@ private:
 	uint64_t data_bytes_ = 0, unknown_ = 0;
 };
 
-} // namespace sim
+} // namespace db::sim
 
 #endif

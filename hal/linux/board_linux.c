@@ -24,6 +24,7 @@
 #include "hal_backends.h"
 #include "hardware_config.h"
 #include "hull_ms5611.h"
+#include "i2c_sock.h"
 #include "imu_mip.h"
 #include "linux.h"
 #include "motor_canopen.h"
@@ -50,7 +51,42 @@ struct linux_board {
 	bool console_open;
 	struct gps_gpsd *gps;
 	struct absent_counts absent;
+	/* I2C buses "sim:SOCKET": the simulator's chip emulators (HIL); one per distinct socket,
+	 * shared by the devices on it (i2c_sock.h).  /dev/i2c-N buses each driver opens itself. */
+	struct i2c_bus sim_bus[3];
+	char sim_bus_path[3][128];
+	unsigned sim_buses;
 };
+
+#define SIM_BUS_PREFIX "sim:"
+
+/* The bus a driver should use for path: NULL (the driver opens the i2c-dev node itself) or a
+ * socket bus to the simulator.  0 or -errno with e filled. */
+static int bus_for(struct linux_board *lb, const char *path, struct i2c_bus **out, char *e)
+{
+	*out = NULL;
+	if (strncmp(path, SIM_BUS_PREFIX, strlen(SIM_BUS_PREFIX)))
+		return 0;
+	const char *sock = path + strlen(SIM_BUS_PREFIX);
+	for (unsigned i = 0; i < lb->sim_buses; i++)
+		if (!strcmp(lb->sim_bus_path[i], sock)) {
+			*out = &lb->sim_bus[i];
+			return 0;
+		}
+	if (lb->sim_buses == sizeof lb->sim_bus / sizeof lb->sim_bus[0] || strlen(sock) >= sizeof lb->sim_bus_path[0]) {
+		snprintf(e, ERR_LEN, "too many simulator buses, or a socket path over %zu characters",
+			 sizeof lb->sim_bus_path[0] - 1);
+		return -EINVAL;
+	}
+	struct i2c_bus *b = &lb->sim_bus[lb->sim_buses];
+	int rc = i2c_sock_open(b, sock, e);
+	if (rc)
+		return rc;
+	snprintf(lb->sim_bus_path[lb->sim_buses], sizeof lb->sim_bus_path[0], "%s", sock);
+	lb->sim_buses++;
+	*out = b;
+	return 0;
+}
 
 /* Runs in the loop right after each wake-up: bounded, never blocks (canopen_master.h). */
 static void linux_on_wake(void *user, uint64_t now_us)
@@ -69,6 +105,9 @@ static void linux_board_free(struct linux_board *lb)
 	ssd1306_close(lb->oled);
 	ms5611_close(lb->hull);
 	ms5837_close(lb->depth);
+	for (unsigned i = 0; i < lb->sim_buses; i++)
+		i2c_sock_close(&lb->sim_bus[i]); /* after the drivers using them */
+	lb->sim_buses = 0;
 	if (lb->imu_open)
 		imu_mip_close(&lb->imu);
 	if (lb->can_open)
@@ -140,17 +179,20 @@ static int open_devices(struct linux_board *lb, const struct hal_udp_config *udp
 	}
 	if (hw->depth.enabled) {
 		struct ms5837_config c = {hw->depth.bus, hw->depth.addr, hw->depth.osr, hw->depth.rate_hz};
-		if ((rc = ms5837_open(&lb->depth, &c, NULL, &lb->hclock, e)))
+		struct i2c_bus *bus;
+		if ((rc = bus_for(lb, hw->depth.bus, &bus, e)) || (rc = ms5837_open(&lb->depth, &c, bus, &lb->hclock, e)))
 			return fail(err, "depth", hw->depth.bus, e, rc);
 	}
 	if (hw->hull.enabled) {
 		struct ms5611_config c = {hw->hull.bus, hw->hull.addr, hw->hull.osr, hw->hull.rate_hz};
-		if ((rc = ms5611_open(&lb->hull, &c, NULL, &lb->hclock, e)))
+		struct i2c_bus *bus;
+		if ((rc = bus_for(lb, hw->hull.bus, &bus, e)) || (rc = ms5611_open(&lb->hull, &c, bus, &lb->hclock, e)))
 			return fail(err, "hull", hw->hull.bus, e, rc);
 	}
 	if (hw->oled.enabled) {
 		struct ssd1306_config c = {hw->oled.bus, hw->oled.addr, (uint8_t)hw->oled.contrast, hw->oled.flip};
-		if ((rc = ssd1306_open(&lb->oled, &c, NULL, e)))
+		struct i2c_bus *bus;
+		if ((rc = bus_for(lb, hw->oled.bus, &bus, e)) || (rc = ssd1306_open(&lb->oled, &c, bus, e)))
 			return fail(err, "oled", hw->oled.bus, e, rc);
 	}
 	if (hw->gpio.enabled) {

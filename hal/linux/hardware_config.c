@@ -50,19 +50,19 @@ static const struct db_config_key keys[] = {
 	KI("imu", "reply_timeout_ms", imu.reply_timeout_ms, 10, 5000, "200", "per start-up command"),
 
 	KB("depth", "enabled", depth.enabled, "true", "MS5837-30BA depth sensor on I2C"),
-	KS("depth", "bus", depth.bus, "/dev/i2c-1", "i2c-dev node"),
+	KS("depth", "bus", depth.bus, "/dev/i2c-1", "i2c-dev node, or sim:SOCKET (the simulator's chip emulators, HIL)"),
 	KS("depth", "addr", depth_addr_text, "0x76", "7-bit I2C address, 0x03..0x77 (the MS5837's is 0x76)"),
 	KI("depth", "osr", depth.osr, 256, 8192, "4096", "oversampling 256, 512, 1024, 2048, 4096 or 8192"),
 	KD("depth", "rate_hz", depth.rate_hz, 1, 100, "50", "D1 + D2 conversions per s (OSR 4096: at most 50)"),
 
 	KB("hull", "enabled", hull.enabled, "false", "MS5611 barometer inside the hull, on I2C"),
-	KS("hull", "bus", hull.bus, "/dev/i2c-1", "i2c-dev node"),
+	KS("hull", "bus", hull.bus, "/dev/i2c-1", "i2c-dev node, or sim:SOCKET (the simulator's chip emulators, HIL)"),
 	KS("hull", "addr", hull_addr_text, "0x77", "7-bit I2C address (MS5611: 0x77 with CSB low, 0x76 high)"),
 	KI("hull", "osr", hull.osr, 256, 4096, "4096", "oversampling 256, 512, 1024, 2048 or 4096"),
 	KD("hull", "rate_hz", hull.rate_hz, 1, 50, "10", "conversions per s"),
 
 	KB("oled", "enabled", oled.enabled, "true", "SSD1306 128x64 OLED on I2C"),
-	KS("oled", "bus", oled.bus, "/dev/i2c-1", "i2c-dev node"),
+	KS("oled", "bus", oled.bus, "/dev/i2c-1", "i2c-dev node, or sim:SOCKET (the simulator's chip emulators, HIL)"),
 	KS("oled", "addr", oled_addr_text, "0x3C", "7-bit I2C address (SSD1306: 0x3C or 0x3D)"),
 	KB("oled", "flip", oled.flip, "false", "true: rotate 180 degrees (mounted upside down)"),
 	KI("oled", "contrast", oled.contrast, 1, 255, "207", "1..255"),

@@ -57,21 +57,23 @@ for node in 11 12 13 14 15 16; do # COB-IDs: NMT start 000#01nn, boot-up and hea
   done
   grep -q " vcan0 $(printf '%03X' $((0x700 + node)))#00\$" "$log" || hil_fail "no boot-up from node $node"
 done
-# The SYNC (0x080) rate and the bus load while the six are enabled and held, from candump's
-# timestamps: every frame between the first and the last SYNC after the first second (boot and
-# configuration done), at its worst-case length on a 1 Mbit/s bus, 47 + 8n + floor((33 + 8n) / 4)
-# bits with stuffing (docs/hardware.md).  This is the figure hil.can_bus_load (goal <= 0.70).
+# The SYNC (0x080) rate and the bus load once the drives are configured, from candump's
+# timestamps: every frame between the first SYNC after the last SDO frame (0x580/0x600 + id: the
+# configuration is over) and the last SYNC, at its worst-case length on a 1 Mbit/s bus,
+# 47 + 8n + floor((33 + 8n) / 4) bits with stuffing (docs/hardware.md).  This is the figure
+# hil.can_bus_load (goal <= 0.70).
 awk '
   { t[NR] = substr($1, 2, length($1) - 2) + 0; split($3, f, "#"); n = length(f[2]) / 2
     b[NR] = 47 + 8 * n + int((33 + 8 * n) / 4); sync[NR] = f[1] == "080"
-    if (NR == 1) t0 = t[1] }
-  END { for (i = 1; i <= NR; i++) if (sync[i] && t[i] >= t0 + 1) { if (s0 == "") s0 = t[i]; s1 = t[i]; ns++ }
-        if (ns < 2) exit 1
+    if (f[1] ~ /^(58|59|60|61)/) last_sdo = t[NR] }
+  END { for (i = 1; i <= NR; i++) if (sync[i] && t[i] > last_sdo) { if (s0 == "") s0 = t[i]; s1 = t[i]; ns++ }
+        if (ns < 10) exit 1
         for (i = 1; i <= NR; i++) if (t[i] >= s0 && t[i] < s1) bits += b[i]
         # The load as measured, and per SYNC cycle at the configured 250 Hz (under emulation the
         # master cannot keep 1 kHz, so its SYNC comes slower and the raw load reads low).
         printf "%.1f %.4f %.4f\n", (ns - 1) / (s1 - s0), bits / (s1 - s0) / 1e6, bits / (ns - 1) * 250 / 1e6 }' \
-  "$log" > "$HIL_ARTEFACTS/canopen_boot.load" || hil_fail "candump log holds no steady SYNC stream"
+  "$log" > "$HIL_ARTEFACTS/canopen_boot.load" ||
+  hil_fail "candump logged fewer than 10 SYNCs after the configuration ($(wc -l < "$log") frames in all)"
 read -r sync_hz load load_250 < "$HIL_ARTEFACTS/canopen_boot.load"
 # The rates are the benchmark's business (hil.can_bus_load); here: a SYNC stream, and per cycle
 # what the six drives' PDOs take (the computed worst case is 0.605 at 250 Hz).

@@ -3,7 +3,7 @@
 // The linux board (hal/linux/board_linux.c) and its hardware file (hal/linux/hardware_config.c):
 // the shipped config/hardware.ini and the defaults, every loader error with its file:line; the
 // board opened on this host from generated hardware files, with the IMU and the console on ptys
-// (the IMU played by sim::MipImuEmulator), the GPS at a gpsd that is not running, and each real
+// (the IMU played by db::sim::MipImuEmulator), the GPS at a gpsd that is not running, and each real
 // bus this host lacks (AF_CAN, /dev/i2c-*, GPIO chips) enabled: a clear error naming the device,
 // nothing left open.  Then the unmodified control stack on that board: it takes the IMU's
 // samples and refuses to arm without depth and drives, saying so on the console.  Also: the
@@ -216,10 +216,10 @@ protected:
 		tcgetattr(con_master_, &t);
 		cfmakeraw(&t);
 		tcsetattr(con_master_, TCSANOW, &t);
-		emu_ = std::make_unique<sim::MipImuEmulator>(imu_master_);
+		emu_ = std::make_unique<db::sim::MipImuEmulator>(imu_master_);
 		running_ = true;
 		thread_ = std::thread([this] {
-			sim::MipImuTruth truth;
+			db::sim::MipImuTruth truth;
 			for (unsigned n = 0; running_; n++) {
 				truth.gyro_rad_s[0] = (n & 1) ? 1e-4 : -1e-4;
 				emu_->poll(mono_us(), truth);
@@ -289,7 +289,7 @@ protected:
 	int imu_master_ = -1, imu_slave_ = -1, con_master_ = -1, con_slave_ = -1;
 	char imu_name_[128] = "", con_name_[128] = "";
 	int gps_port_ = 1;
-	std::unique_ptr<sim::MipImuEmulator> emu_;
+	std::unique_ptr<db::sim::MipImuEmulator> emu_;
 	std::atomic<bool> running_{false};
 	std::thread thread_;
 	hal_board board_{};

@@ -90,7 +90,7 @@ protected:
 		return rc == 0 ? -ETIMEDOUT : rc;
 	}
 
-	sim::Ms5837Emulator emu_;
+	db::sim::Ms5837Emulator emu_;
 	hal_clock clock_{&kMonoOps, nullptr};
 	ms5837 *dev_ = nullptr;
 	hal_depth depth_{};

@@ -40,7 +40,7 @@ protected:
 		}
 		return false;
 	}
-	sim::Ssd1306Emulator emu_;
+	db::sim::Ssd1306Emulator emu_;
 	ssd1306 *dev_ = nullptr;
 	hal_display disp_{};
 	char err_[256] = "";

@@ -54,7 +54,7 @@ int free_port()
 TEST(NmeaGps, SentenceChecksum)
 {
 	// The classic example from the NMEA literature.
-	EXPECT_EQ(sim::NmeaGpsEmulator::sentence("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,"),
+	EXPECT_EQ(db::sim::NmeaGpsEmulator::sentence("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,"),
 		  "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47\r\n");
 }
 
@@ -66,7 +66,7 @@ protected:
 		ASSERT_EQ(openpty(&master_, &slave_, name_, nullptr, nullptr), 0);
 		ASSERT_EQ(fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK), 0);
 		chmod(name_, 0666); // gpsd drops root before it reads
-		emu_ = std::make_unique<sim::NmeaGpsEmulator>(master_, 200000); // 5 Hz: a quicker test
+		emu_ = std::make_unique<db::sim::NmeaGpsEmulator>(master_, 200000); // 5 Hz: a quicker test
 		port_ = std::to_string(free_port());
 		start_gpsd();
 		running_ = true;
@@ -129,8 +129,8 @@ protected:
 	char name_[128] = "";
 	std::string port_;
 	pid_t gpsd_ = -1;
-	std::unique_ptr<sim::NmeaGpsEmulator> emu_;
-	sim::NmeaGpsTruth truth_;
+	std::unique_ptr<db::sim::NmeaGpsEmulator> emu_;
+	db::sim::NmeaGpsTruth truth_;
 	std::mutex mu_;
 	std::atomic<bool> running_{false};
 	std::thread thread_;

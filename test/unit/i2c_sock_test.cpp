@@ -35,10 +35,10 @@ const hal_clock_ops kMonoOps = {mono_now, no_sleep, nullptr};
 TEST(I2cSock, DriversReachTheirEmulatorsThroughTheHost)
 {
 	dbtest::TempDir dir;
-	sim::Ms5837Emulator depth;
-	sim::Ssd1306Emulator oled;
+	db::sim::Ms5837Emulator depth;
+	db::sim::Ssd1306Emulator oled;
 	depth.set(120000, 12.0);
-	sim::I2cHost host;
+	db::sim::I2cHost host;
 	host.attach(MS5837_ADDR, depth.bus());
 	host.attach(SSD1306_ADDR, oled.bus());
 	std::string err;

@@ -165,7 +165,7 @@ protected:
 	{
 		ASSERT_EQ(openpty(&master_, &slave_, name_, nullptr, nullptr), 0) << strerror(errno);
 		ASSERT_EQ(fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK), 0);
-		emu_ = std::make_unique<sim::MipImuEmulator>(master_);
+		emu_ = std::make_unique<db::sim::MipImuEmulator>(master_);
 		truth_.q_ned_frd[0] = std::cos(0.15);
 		truth_.q_ned_frd[1] = std::sin(0.15); // 0.3 rad of roll
 		truth_.gyro_rad_s[2] = 0.25;
@@ -230,8 +230,8 @@ protected:
 	int master_ = -1, slave_ = -1;
 	char name_[128] = "";
 	char err_[256] = "";
-	std::unique_ptr<sim::MipImuEmulator> emu_;
-	sim::MipImuTruth truth_;
+	std::unique_ptr<db::sim::MipImuEmulator> emu_;
+	db::sim::MipImuTruth truth_;
 	hal_clock clock_{};
 	imu_mip imu_{};
 	hal_imu hal_{};
@@ -245,7 +245,7 @@ TEST_F(ImuMip, ConfiguresAndStreamsAtTheAskedRateWithTheValuesIntact)
 {
 	ASSERT_EQ(open_imu(100), 0) << err_;
 	EXPECT_EQ(imu_.base_rate_hz, 1000);
-	with_emulator([](sim::MipImuEmulator &e) {
+	with_emulator([](db::sim::MipImuEmulator &e) {
 		EXPECT_TRUE(e.streaming());
 		EXPECT_EQ(e.decimation(), 10u) << "1000 Hz base / 100 Hz";
 		EXPECT_EQ(e.stats().refused, 0u);
@@ -272,7 +272,7 @@ TEST_F(ImuMip, GarbageAndBadChecksumsAreSkippedAndStreamingGoesOn)
 {
 	ASSERT_EQ(open_imu(), 0) << err_;
 	ASSERT_GT(read_for(100), 3);
-	with_emulator([](sim::MipImuEmulator &e) {
+	with_emulator([](db::sim::MipImuEmulator &e) {
 		e.inject_garbage(3000, 42);
 		e.corrupt_next(5);
 	});
@@ -288,7 +288,7 @@ TEST_F(ImuMip, NonFiniteValuesAreRejectedAndAStallShowsAsAnUnchangedSeq)
 {
 	ASSERT_EQ(open_imu(), 0) << err_;
 	ASSERT_GT(read_for(100), 3);
-	with_emulator([](sim::MipImuEmulator &e) { e.set_non_finite(true); });
+	with_emulator([](db::sim::MipImuEmulator &e) { e.set_non_finite(true); });
 	read_for(30); // what was already on the line
 	// Until ten NaN packets have come (however slowly a loaded machine runs the emulator):
 	// none of them may become a sample.
@@ -298,7 +298,7 @@ TEST_F(ImuMip, NonFiniteValuesAreRejectedAndAStallShowsAsAnUnchangedSeq)
 		fresh += read_for(1);
 	EXPECT_GE(imu_.stats.invalid, invalid0 + 10) << "NaN packets seen and counted";
 	EXPECT_EQ(fresh, 0) << "NaN gyro: no sample published";
-	with_emulator([](sim::MipImuEmulator &e) {
+	with_emulator([](db::sim::MipImuEmulator &e) {
 		e.set_non_finite(false);
 		e.set_stalled(true);
 	});
@@ -306,7 +306,7 @@ TEST_F(ImuMip, NonFiniteValuesAreRejectedAndAStallShowsAsAnUnchangedSeq)
 	hal_imu_sample s;
 	EXPECT_EQ(hal_imu_read(&hal_, &s), 0) << "the last sample stays readable";
 	EXPECT_EQ(read_for(200), 0) << "stalled: seq unchanged, the control stack's staleness check fires";
-	with_emulator([](sim::MipImuEmulator &e) { e.set_stalled(false); });
+	with_emulator([](db::sim::MipImuEmulator &e) { e.set_stalled(false); });
 	int back = 0;
 	for (int i = 0; i < 5000 && back < 10; i++)
 		back += read_for(1);
@@ -317,7 +317,7 @@ TEST_F(ImuMip, AVanishedDeviceIsAnErrorNotACrash)
 {
 	ASSERT_EQ(open_imu(), 0) << err_;
 	ASSERT_GT(read_for(100), 3);
-	with_emulator([this](sim::MipImuEmulator &) {
+	with_emulator([this](db::sim::MipImuEmulator &) {
 		close(master_);
 		master_ = -1;
 	});

@@ -1,0 +1,67 @@
+#!/bin/sh
+# SPDX-License-Identifier: Apache-2.0
+# The unmodified control stack on its linux board, every device through its real Linux backend:
+# the six drives over SocketCAN on vcan0, the MIP IMU on a serial line (a pty), the MS5837 depth
+# sensor and the SSD1306 OLED on I2C (the simulator's chips behind its I2C host), the operator
+# console on a serial line (a pty), MAVLink on UDP.  divebuddy-sim plays that hardware (a level
+# robot at rest 1 m deep).  Checks: the drives boot and are configured by the control stack's
+# CANopen master (candump), the IMU streams, the depth sensor converts, the control stack leaves
+# BOOT for DISARMED ("sensors ready") on the serial console, and draws on the OLED.
+. tools/hil/testlib.sh
+hil_need candump awk
+bin=$HIL_BUILD/bin
+for p in divebuddy-sim divebuddy-control divebuddy-keygen; do
+  [ -x "$bin/$p" ] || hil_fail "$p not built in $bin"
+done
+dir=$(mktemp -d /tmp/hil-board.XXXXXX) || hil_fail "mktemp"
+pids=
+trap 'kill $pids 2> /dev/null; rm -rf "$dir"' EXIT
+
+# The wiring: config/hardware.ini with the devices pointed at the simulator's, GPIO and GPS off
+# (no gpio-sim or gpsd in the guest yet), the hull barometer off as shipped.
+awk -v d="$dir" '
+  /^\[/ { sec = $1 }
+  sec == "[can]" && $1 == "interface" { $0 = "interface = vcan0" }
+  sec == "[imu]" && $1 == "device" { $0 = "device = " d "/imu" }
+  (sec == "[depth]" || sec == "[oled]") && $1 == "bus" { $0 = "bus = sim:" d "/i2c.sock" }
+  sec == "[console]" && $1 == "device" { $0 = "device = " d "/console" }
+  (sec == "[gpio]" || sec == "[gps]") && $1 == "enabled" { $0 = "enabled = false" }
+  { print }' config/hardware.ini > "$dir/hardware.ini"
+cp "$dir/hardware.ini" "$HIL_ARTEFACTS/linux_board.hardware.ini"
+"$bin/divebuddy-keygen" "$dir/key" > /dev/null || hil_fail "divebuddy-keygen failed"
+
+log=$HIL_ARTEFACTS/linux_board.candump.log
+candump -L -r 8388608 vcan0 > "$log" &
+dumppid=$!
+pids="$pids $dumppid"
+hil_wait 20 hil_can_listening vcan0 || hil_fail "candump never started listening on vcan0"
+"$bin/divebuddy-sim" --emulate-drives vcan0 --emulate-devices "$dir" --for 60 > "$HIL_ARTEFACTS/linux_board.sim.log" 2>&1 &
+simpid=$!
+pids="$pids $simpid"
+hil_wait 20 grep -q 'devices in' "$HIL_ARTEFACTS/linux_board.sim.log" ||
+  hil_fail "the simulator's devices did not come up: $(cat "$HIL_ARTEFACTS/linux_board.sim.log")"
+
+"$bin/divebuddy-control" --backend linux --hardware "$dir/hardware.ini" --key "$dir/key" --rt-priority 0 \
+  --run-for 8 --stats-json "$HIL_ARTEFACTS/linux_board.stats.json" > "$HIL_ARTEFACTS/linux_board.control.log" 2>&1 ||
+  hil_fail "divebuddy-control on the linux board failed: $(cat "$HIL_ARTEFACTS/linux_board.control.log")"
+kill -INT "$simpid"; wait "$simpid" 2> /dev/null
+kill -INT "$dumppid"; wait "$dumppid" 2> /dev/null
+cat "$HIL_ARTEFACTS/linux_board.control.log"
+grep '^\[control\]\|^divebuddy-sim:' "$HIL_ARTEFACTS/linux_board.sim.log"
+
+# The control stack's own CANopen master on the wire.
+grep -q ' vcan0 000#8200$' "$log" || hil_fail "the control stack sent no NMT reset communication"
+for node in 11 12 13 14 15 16; do
+  grep -q " vcan0 000#01$(printf '%02X' "$node")\$" "$log" || hil_fail "node $node was not started (NMT)"
+  grep -q " vcan0 $(printf '%03X' $((0x180 + node)))#" "$log" || hil_fail "no TPDO1 from node $node"
+done
+grep -q ' vcan0 080#$' "$log" || hil_fail "no SYNC from the control stack"
+# Its sensors, and its mode on the serial console.
+grep -q '^\[control\].*sensors ready' "$HIL_ARTEFACTS/linux_board.sim.log" ||
+  hil_fail "the control stack never reported its sensors ready on the console"
+packets=$(sed -n 's/.*imu packets \([0-9]*\).*/\1/p' "$HIL_ARTEFACTS/linux_board.sim.log")
+[ "${packets:-0}" -ge 100 ] || hil_fail "the IMU streamed ${packets:-0} packets (8 s at 100 Hz)"
+oled=$(sed -n 's/.*oled data bytes \([0-9]*\).*/\1/p' "$HIL_ARTEFACTS/linux_board.sim.log")
+[ "${oled:-0}" -gt 1024 ] || hil_fail "nothing drawn on the OLED after its blank power-up frame (${oled:-0} bytes)"
+cp "$dir/oled.png" "$HIL_ARTEFACTS/linux_board.oled.png" 2> /dev/null || hil_fail "no oled.png"
+echo "ok: the control stack ran on its linux board: drives over SocketCAN, IMU and console on serial lines, depth and OLED on I2C"
