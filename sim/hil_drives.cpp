@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <ctime>
 #include <memory>
+#include <random>
 #include <sstream>
 #include <vector>
 
@@ -138,6 +139,8 @@ int hil_emulate(const HilEmulation &o)
 		}
 	}
 	std::string console_line;
+	std::mt19937 rng(7);
+	uint64_t next_noise_us = 0;
 	std::signal(SIGINT, on_signal);
 	std::signal(SIGTERM, on_signal);
 	uint64_t now = 0;
@@ -176,8 +179,21 @@ int hil_emulate(const HilEmulation &o)
 			}
 		for (auto &d : drives)
 			d->process(now);
-		if (imu)
+		if (imu) {
+			// A live sensor's noise (the control stack takes bit-identical readings for a hung
+			// sensor): gyro 1 mrad/s, accelerometer 0.01 m/s^2, pressure 20 Pa (the MS5837
+			// resolves 10 Pa at OSR 4096), drawn anew at each of their samples.
+			if (now >= next_noise_us) {
+				next_noise_us = now + 10000;
+				std::normal_distribution<double> n(0.0, 1.0);
+				for (int k = 0; k < 3; k++) {
+					truth.gyro_rad_s[k] = 1e-3 * n(rng);
+					truth.accel_m_s2[k] = (k == 2 ? -9.80665 : 0.0) + 0.01 * n(rng);
+				}
+				depth.set(101325.0 + 997.0 * 9.80665 * o.depth_m + 20.0 * n(rng), 18.0);
+			}
 			imu->poll(now, truth);
+		}
 		// The operator console: what the control stack writes, a line at a time.
 		char buf[256];
 		ssize_t r;

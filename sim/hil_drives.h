@@ -5,8 +5,8 @@
 // a bench), one CiA 402 drive emulator per leg (sim/cia402_drive.h) on its own SocketCAN socket,
 // node ids and gearing as the control stack's CANopen master expects, each an ideal follower of
 // its setpoint; the MIP IMU (sim/mip_imu.h) and the operator console on ptys; the MS5837 and
-// the SSD1306 behind the I2C host socket (sim/i2c_host.h).  Static: a level robot at rest at a
-// given depth (the physics behind them is the next step).
+// the SSD1306 behind the I2C host socket (sim/i2c_host.h).  A level robot at rest at a given
+// depth, with each sensor's noise (the physics behind them is the next step).
 // `divebuddy-sim --emulate-drives IFACE --emulate-devices DIR [--for S]` runs it.
 #ifndef SIM_HIL_DRIVES_H
 #define SIM_HIL_DRIVES_H

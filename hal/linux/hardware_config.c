@@ -41,6 +41,8 @@ static const struct db_config_key keys[] = {
 	KD("can", "sync_hz", can.sync_hz, 10, 1000, "250", "SYNC and PDO rate, Hz (1e6 / sync_hz must be whole us)"),
 	KI("can", "heartbeat_ms", can.heartbeat_ms, 10, 1000, "50", "written to each drive's 0x1017"),
 	KI("can", "heartbeat_timeout_ms", can.heartbeat_timeout_ms, 20, 5000, "125", "a drive silent this long is lost"),
+	KI("can", "pdo_timeout_ms", can.pdo_timeout_ms, 0, 5000, "0",
+	   "no status PDO this long from an operational drive: lost; 0 = 8 SYNC periods"),
 	KI("can", "rcvbuf_bytes", can.rcvbuf_bytes, 0, 1 << 24, "0", "socket receive buffer; 0 = kernel default"),
 
 	KB("imu", "enabled", imu.enabled, "true", "MicroStrain MIP IMU on a serial line"),
@@ -230,6 +232,8 @@ void hardware_config_canopen(const struct hardware_config *hw, struct canopen_ma
 	out->pdo_timeout_us = 8 * out->sync_period_us; /* 8 SYNC periods, as the default */
 	out->heartbeat_ms = (uint16_t)hw->can.heartbeat_ms;
 	out->heartbeat_timeout_ms = (uint16_t)hw->can.heartbeat_timeout_ms;
+	if (hw->can.pdo_timeout_ms > 0)
+		out->pdo_timeout_us = (uint32_t)hw->can.pdo_timeout_ms * 1000u;
 	out->gear_ratio = hw->can.gear_ratio;
 	out->encoder_counts_per_rev = (uint32_t)hw->can.counts_per_rev;
 	out->max_speed_rad_s = hw->can.max_speed_rad_s;

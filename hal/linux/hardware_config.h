@@ -53,6 +53,7 @@ struct hardware_config {
 		double max_speed_rad_s;          /* at the leg; faster samples are implausible */
 		double sync_hz;
 		int heartbeat_ms, heartbeat_timeout_ms;
+		int pdo_timeout_ms; /* 0: the master's default, 8 SYNC periods */
 		int rcvbuf_bytes;                /* 0: the kernel's default */
 	} can;
 	struct {

@@ -26,6 +26,9 @@ echo "$suite_t0" > "$HIL_RESULTS/suite.start"
 # ---- environment: vcan interfaces ------------------------------------------------------------
 created=""
 setup_vcan() {
+  # The loopback interface: the QEMU guest boots with it down, and the control stack's MAVLink
+  # and the simulator's sockets run over 127.0.0.1 (a no-op natively).
+  ip link set lo up 2>/dev/null
   # Modules may be built in, or loaded already: only the interfaces below decide.
   modprobe -q can-raw 2>/dev/null
   modprobe -q vcan 2>/dev/null
