@@ -42,7 +42,7 @@ uint64_t mono_us()
 struct ScriptedFault {
 	double t_s;
 	std::string kind;
-	unsigned leg;
+	unsigned leg = 0;
 	bool done = false;
 };
 } // namespace
@@ -82,10 +82,18 @@ int hil_emulate(const HilEmulation &o)
 	for (std::string item; std::getline(fs, item, ',');) {
 		std::istringstream is(item);
 		ScriptedFault f;
-		if (!(is >> f.t_s >> f.kind >> f.leg) || f.leg >= CANOPEN_MAX_NODES ||
-		    (f.kind != "heartbeat_stop" && f.kind != "fault" && f.kind != "silent")) {
-			std::fprintf(stderr, "divebuddy-sim: --drive-faults '%s': expected 'T KIND LEG' items, KIND "
-					     "heartbeat_stop | fault | silent, LEG 0..5\n", item.c_str());
+		bool drive_kind = false;
+		if (is >> f.t_s >> f.kind) {
+			drive_kind = f.kind == "heartbeat_stop" || f.kind == "fault" || f.kind == "silent";
+			if (drive_kind && !(is >> f.leg))
+				f.leg = CANOPEN_MAX_NODES; /* refused below */
+		}
+		bool ok = !is.fail() && ((drive_kind && f.leg < CANOPEN_MAX_NODES) || f.kind == "imu_garbage" ||
+					 f.kind == "imu_stall" || f.kind == "imu_resume");
+		if (!ok) {
+			std::fprintf(stderr, "divebuddy-sim: --drive-faults '%s': expected 'T KIND [LEG]' items: KIND "
+					     "heartbeat_stop | fault | silent with LEG 0..5, or imu_garbage | imu_stall | "
+					     "imu_resume\n", item.c_str());
 			return 2;
 		}
 		script.push_back(f);
@@ -167,14 +175,25 @@ int hil_emulate(const HilEmulation &o)
 		for (auto &f : script)
 			if (!f.done && now >= (uint64_t)(f.t_s * 1e6)) {
 				f.done = true;
-				if (f.kind == "heartbeat_stop")
-					drives[f.leg]->set_heartbeat_stopped(true);
-				else if (f.kind == "silent")
-					drives[f.leg]->set_silent(true);
-				else
-					drives[f.leg]->inject_fault(0x2310); // continuous over-current
-				if (!quiet)
-					std::printf("divebuddy-sim: %.3f s: drive %u %s\n", now * 1e-6, f.leg, f.kind.c_str());
+				if (f.kind.compare(0, 4, "imu_") == 0) {
+					if (!imu)
+						continue; // no IMU emulated (--emulate-devices not given)
+					if (f.kind == "imu_garbage")
+						imu->inject_garbage(4096, 99);
+					else
+						imu->set_stalled(f.kind == "imu_stall");
+					if (!quiet)
+						std::printf("divebuddy-sim: %.3f s: %s\n", now * 1e-6, f.kind.c_str());
+				} else if (f.leg < drives.size()) {
+					if (f.kind == "heartbeat_stop")
+						drives[f.leg]->set_heartbeat_stopped(true);
+					else if (f.kind == "silent")
+						drives[f.leg]->set_silent(true);
+					else
+						drives[f.leg]->inject_fault(0x2310); // continuous over-current
+					if (!quiet)
+						std::printf("divebuddy-sim: %.3f s: drive %u %s\n", now * 1e-6, f.leg, f.kind.c_str());
+				}
 				std::fflush(stdout);
 			}
 		for (auto &d : drives)

@@ -22,7 +22,8 @@ struct HilEmulation {
 	                         // symlinked), i2c.sock (the MS5837 depth sensor and the SSD1306 OLED,
 	                         // for hal/linux/i2c_sock.h); the OLED's last frame goes to oled.png
 	double seconds = 0;      // 0: until SIGINT/SIGTERM
-	std::string drive_faults; // "T KIND LEG,..." (KIND heartbeat_stop | fault | silent)
+	std::string drive_faults; // "T KIND [LEG],...": heartbeat_stop | fault | silent LEG, or
+	                          // imu_garbage (4 KB of noise on the line) | imu_stall | imu_resume
 	double depth_m = 0;      // what the depth sensor reads (fresh water), the robot at rest, level
 	bool quiet = false;
 };

@@ -40,8 +40,10 @@ hil_expect_eq "nodes configured and ready" 6 "$n"
 grep -q '^divebuddy-drives: all enabled and held$' "$HIL_ARTEFACTS/canopen_boot.drives.log" ||
   hil_fail "not all six held Operation Enabled for 3 s"
 
-# The wire, from candump's log: "(t) vcan0 ID#DATA" (candump writes it buffered: stop it first).
-kill -INT "$dumppid"; wait "$dumppid" 2> /dev/null
+# The wire, from candump's log: "(t) vcan0 ID#DATA".  The drives first, so the bus falls quiet
+# and candump can finish writing what it has (hil_candump_stop).
+kill "$simpid" 2> /dev/null; wait "$simpid" 2> /dev/null
+hil_candump_stop "$dumppid" "$log"
 ! grep -q DROPPED "$log" || hil_fail "candump dropped frames: $(grep DROPPED "$log" | head -3)"
 # Each node boots twice: at power-on and after the master's NMT reset communication.
 bootups=$(grep -c ' vcan0 70[B-F]#00$\| vcan0 710#00$' "$log")
@@ -82,7 +84,6 @@ awk -v l="$load_250" 'BEGIN { exit !(l > 0.3 && l < 0.7) }' || hil_fail "bus loa
 echo "SYNC $sync_hz Hz, bus load $load of 1 Mbit/s as measured, $load_250 per cycle at 250 Hz"
 
 # A drive that stops its heartbeat: the master reports it lost within its timeout.
-kill "$simpid" 2> /dev/null; wait "$simpid" 2> /dev/null
 "$sim" --emulate-drives vcan0 --for 30 --drive-faults '1.5 heartbeat_stop 2' > "$HIL_ARTEFACTS/canopen_boot.sim2.log" 2>&1 &
 simpid=$!
 pids="$pids $simpid"

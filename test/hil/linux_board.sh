@@ -20,30 +20,8 @@ dir=$(mktemp -d /tmp/hil-board.XXXXXX) || hil_fail "mktemp"
 pids=
 trap 'kill $pids 2> /dev/null; rm -rf "$dir"' EXIT
 
-# The wiring: config/hardware.ini with the devices pointed at the simulator's, GPIO and GPS off
-# (no gpio-sim or gpsd in the guest yet), the hull barometer off as shipped.
-awk -v d="$dir" -v m="$HIL_MODE" '
-  /^\[/ { sec = $1 }
-  sec == "[can]" && $1 == "interface" { $0 = "interface = vcan0" }
-  sec == "[imu]" && $1 == "device" { $0 = "device = " d "/imu" }
-  (sec == "[depth]" || sec == "[oled]") && $1 == "bus" { $0 = "bus = sim:" d "/i2c.sock" }
-  sec == "[console]" && $1 == "device" { $0 = "device = " d "/console" }
-  (sec == "[gpio]" || sec == "[gps]") && $1 == "enabled" { $0 = "enabled = false" }
-  # Under QEMU a process may stall for a few hundred ms: supervision timeouts of 1 s there.
-  sec == "[can]" && $1 == "heartbeat_timeout_ms" && m == "qemu" { $0 = "heartbeat_timeout_ms = 1000" }
-  sec == "[can]" && $1 == "pdo_timeout_ms" && m == "qemu" { $0 = "pdo_timeout_ms = 1000" }
-  { print }' config/hardware.ini > "$dir/hardware.ini"
+hil_board_config "$dir" || hil_fail "cannot write the configuration"
 cp "$dir/hardware.ini" "$HIL_ARTEFACTS/linux_board.hardware.ini"
-# Under QEMU the loop misses many periods (an emulated CPU): the sustained-overrun failsafe, which
-# fault-overrun tests in simulation, would surface at once; here it is lifted to its maximum.
-# Likewise a sensor looks stale when the emulator is not scheduled for a while: the IMU and
-# depth timeouts are 1 s and 2 s there (their real bounds are the fault scenarios' business).
-awk -v m="$HIL_MODE" '/^\[/ { sec = $1 }
-  sec == "[loop]" && $1 == "overrun_limit" && m == "qemu" { $0 = "overrun_limit = 100000" }
-  sec == "[failsafe]" && $1 == "imu_timeout_s" && m == "qemu" { $0 = "imu_timeout_s = 1" }
-  sec == "[failsafe]" && $1 == "depth_timeout_s" && m == "qemu" { $0 = "depth_timeout_s = 2" }
-  { print }' config/control.ini > "$dir/control.ini"
-"$bin/divebuddy-keygen" "$dir/key" > /dev/null || hil_fail "divebuddy-keygen failed"
 
 log=$HIL_ARTEFACTS/linux_board.candump.log
 candump -L -r 8388608 vcan0 > "$log" &
@@ -72,7 +50,7 @@ wait "$ctlpid" || hil_fail "divebuddy-control on the linux board failed: $(cat "
 cat "$HIL_ARTEFACTS/linux_board.cmd.log"
 [ "$cmd_rc" -eq 0 ] || hil_fail "the commanded dive did not go as expected (divebuddy-cmd exit $cmd_rc)"
 kill -INT "$simpid"; wait "$simpid" 2> /dev/null
-kill -INT "$dumppid"; wait "$dumppid" 2> /dev/null
+hil_candump_stop "$dumppid" "$log"
 cat "$HIL_ARTEFACTS/linux_board.control.log"
 grep '^\[control\]\|^divebuddy-sim:' "$HIL_ARTEFACTS/linux_board.sim.log"
 

@@ -49,3 +49,49 @@ hil_expect_eq() {
 hil_can_listening() {
   grep -q "^ *$1 " /proc/net/can/rcvlist_all 2> /dev/null
 }
+
+# hil_candump_stop PID LOG: stop a background candump once it has written what it received.
+# Under emulation candump can fall seconds behind the bus; stopping it at once would cut the log
+# (it exits without the backlog).  So: wait until LOG has stopped growing for a second (at most
+# 30 s), then SIGINT, which makes candump flush and exit.
+hil_candump_stop() {
+  last=-1 same=0 i=0
+  while [ "$i" -lt 300 ] && [ "$same" -lt 10 ]; do
+    size=$(wc -c < "$2")
+    if [ "$size" -eq "$last" ]; then same=$((same + 1)); else same=0; fi
+    last=$size
+    sleep 0.1
+    i=$((i + 1))
+  done
+  kill -INT "$1" 2> /dev/null
+  wait "$1" 2> /dev/null
+  return 0
+}
+
+# hil_board_config DIR: the control stack's configuration for a linux-board run against the
+# simulator's devices in DIR (divebuddy-sim --emulate-drives vcan0 --emulate-devices DIR):
+# DIR/hardware.ini (config/hardware.ini with the drives on vcan0, the IMU and console on DIR's
+# ptys, the depth sensor and OLED on sim:DIR/i2c.sock, GPIO and GPS off: no gpio-sim or gpsd in
+# the guest yet; the hull barometer off as shipped), DIR/control.ini and a signing key DIR/key.
+# Under QEMU an emulated CPU misses loop periods and a process may go unscheduled for a few
+# hundred ms, so there: the sustained-overrun failsafe lifted to its maximum, and the drives',
+# IMU's and depth sensor's supervision at 1-2 s (the real bounds are tested in the simulator's
+# fault scenarios and the unit tests; a test should fail if those failsafes fire anyway).
+hil_board_config() {
+  awk -v d="$1" -v m="$HIL_MODE" '
+    /^\[/ { sec = $1 }
+    sec == "[can]" && $1 == "interface" { $0 = "interface = vcan0" }
+    sec == "[imu]" && $1 == "device" { $0 = "device = " d "/imu" }
+    (sec == "[depth]" || sec == "[oled]") && $1 == "bus" { $0 = "bus = sim:" d "/i2c.sock" }
+    sec == "[console]" && $1 == "device" { $0 = "device = " d "/console" }
+    (sec == "[gpio]" || sec == "[gps]") && $1 == "enabled" { $0 = "enabled = false" }
+    sec == "[can]" && $1 == "heartbeat_timeout_ms" && m == "qemu" { $0 = "heartbeat_timeout_ms = 1000" }
+    sec == "[can]" && $1 == "pdo_timeout_ms" && m == "qemu" { $0 = "pdo_timeout_ms = 1000" }
+    { print }' config/hardware.ini > "$1/hardware.ini" || return 1
+  awk -v m="$HIL_MODE" '/^\[/ { sec = $1 }
+    sec == "[loop]" && $1 == "overrun_limit" && m == "qemu" { $0 = "overrun_limit = 100000" }
+    sec == "[failsafe]" && $1 == "imu_timeout_s" && m == "qemu" { $0 = "imu_timeout_s = 1" }
+    sec == "[failsafe]" && $1 == "depth_timeout_s" && m == "qemu" { $0 = "depth_timeout_s = 2" }
+    { print }' config/control.ini > "$1/control.ini" || return 1
+  "$HIL_BUILD/bin/divebuddy-keygen" "$1/key" > /dev/null
+}
