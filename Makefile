@@ -159,10 +159,10 @@ $(BUILD)/bench/%: $(BUILD)/obj/test/bench/%.cpp.o $(LIB_FW) $(LIB_SIM) $(LIB_HAL
 # ---- HIL helpers: test/hil/*.c, each a small program the HIL tests run (docs/hil.md) ------------
 HIL_BIN_SRC := $(wildcard test/hil/*.c)
 HIL_BINS    := $(patsubst test/hil/%.c,$(BUILD)/hil-bin/%,$(HIL_BIN_SRC))
-$(BUILD)/hil-bin/%: test/hil/%.c
+$(BUILD)/hil-bin/%: test/hil/%.c $(LIB_HAL) $(LIB_COMMON)
 	@mkdir -p $(@D)
 	@echo "  CC      $@"
-	@$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) $< -o $@
+	@$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) $< $(LIB_HAL) $(LIB_COMMON) $(LIBS_C) -o $@
 
 # ---- user-facing targets -------------------------------------------------------------------
 .PHONY: all build-all deps test sim hil bench fuzz cross install clean distclean help

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # The HIL environment's I2C bus: i2c-stub loads with a chip at 0x76 (the MS5837's address), i2c-dev
 # gives its adapter a /dev/i2c-N node, and SMBus byte and word writes read back through it; an
-# address with no chip is refused.  The MS5837 HIL test will stand on this.
+# address with no chip is refused.  i2c_ms5837.sh runs the MS5837 driver on it.
 . tools/hil/testlib.sh
 hil_need modprobe i2cset i2cget
 chip=0x76
