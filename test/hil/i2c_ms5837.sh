@@ -8,22 +8,6 @@
 . tools/hil/testlib.sh
 hil_need modprobe
 chip=0x76
-if [ -d /sys/module/i2c_stub ]; then
-  grep -qi "$chip\|118" /sys/module/i2c_stub/parameters/chip_addr 2> /dev/null ||
-    hil_skip "i2c-stub is loaded already without a chip at $chip"
-else
-  modprobe i2c-stub chip_addr=$chip || hil_fail "modprobe i2c-stub chip_addr=$chip failed"
-fi
-modprobe i2c-dev || hil_fail "modprobe i2c-dev failed"
-find_bus() {
-  for a in /sys/bus/i2c/devices/i2c-*; do
-    [ "$(cat "$a/name" 2> /dev/null)" = "SMBus stub driver" ] && bus=${a##*/i2c-} && return 0
-  done
-  return 1
-}
-bus=
-hil_wait 20 find_bus || hil_fail "no i2c-stub adapter"
-find_bus
-hil_wait 20 test -c "/dev/i2c-$bus" || hil_fail "/dev/i2c-$bus did not appear"
+hil_i2c_stub $chip
 "$HIL_BIN/i2c_ms5837" "/dev/i2c-$bus" || hil_fail "the MS5837 driver over i2c-dev did not read what the registers hold"
 echo "ok: the MS5837 driver read its PROM, checked its CRC and converted over /dev/i2c-$bus; a bad PROM was refused"

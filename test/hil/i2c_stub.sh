@@ -7,25 +7,7 @@
 hil_need modprobe i2cset i2cget
 chip=0x76
 
-if [ -d /sys/module/i2c_stub ]; then
-  # Natively it may be loaded already, with other chips: then it cannot be ours.
-  grep -qi "$chip\|118" /sys/module/i2c_stub/parameters/chip_addr 2> /dev/null ||
-    hil_skip "i2c-stub is loaded already without a chip at $chip"
-else
-  modprobe i2c-stub chip_addr=$chip || hil_fail "modprobe i2c-stub chip_addr=$chip failed"
-fi
-modprobe i2c-dev || hil_fail "modprobe i2c-dev failed"
-
-find_bus() {
-  for a in /sys/bus/i2c/devices/i2c-*; do
-    [ "$(cat "$a/name" 2> /dev/null)" = "SMBus stub driver" ] && bus=${a##*/i2c-} && return 0
-  done
-  return 1
-}
-bus=
-hil_wait 20 find_bus || hil_fail "no adapter named 'SMBus stub driver' in /sys/bus/i2c/devices"
-find_bus
-hil_wait 20 test -c "/dev/i2c-$bus" || hil_fail "/dev/i2c-$bus did not appear (i2c-dev)"
+hil_i2c_stub $chip
 echo "i2c-stub is bus $bus, /dev/i2c-$bus"
 
 i2cset -y "$bus" $chip 0x1e 0x5a b || hil_fail "byte write to $chip failed"

@@ -95,3 +95,26 @@ hil_board_config() {
     { print }' config/control.ini > "$1/control.ini" || return 1
   "$HIL_BUILD/bin/divebuddy-keygen" "$1/key" > /dev/null
 }
+
+# hil_i2c_stub CHIP: i2c-stub with a chip at CHIP (e.g. 0x76) behind i2c-dev; sets $bus to its
+# adapter number (/dev/i2c-$bus).  Skips when i2c-stub is loaded already without that chip (a
+# native run where someone else's stub is in place), fails when it does not come up.
+hil_i2c_stub() {
+  if [ -d /sys/module/i2c_stub ]; then
+    grep -qi "$1\|$(printf '%d' "$1")" /sys/module/i2c_stub/parameters/chip_addr 2> /dev/null ||
+      hil_skip "i2c-stub is loaded already without a chip at $1"
+  else
+    modprobe i2c-stub chip_addr="$1" || hil_fail "modprobe i2c-stub chip_addr=$1 failed"
+  fi
+  modprobe i2c-dev || hil_fail "modprobe i2c-dev failed"
+  bus=
+  hil_wait 20 _hil_stub_bus || hil_fail "no adapter named 'SMBus stub driver' in /sys/bus/i2c/devices"
+  _hil_stub_bus
+  hil_wait 20 test -c "/dev/i2c-$bus" || hil_fail "/dev/i2c-$bus did not appear (i2c-dev)"
+}
+_hil_stub_bus() {
+  for a in /sys/bus/i2c/devices/i2c-*; do
+    [ "$(cat "$a/name" 2> /dev/null)" = "SMBus stub driver" ] && bus=${a##*/i2c-} && return 0
+  done
+  return 1
+}
