@@ -189,7 +189,69 @@ static void usage(FILE *f)
 	fprintf(f, "usage: divebuddy-cmd --key FILE [--to HOST:PORT] [--listen [ADDR:]PORT] [--as vision|gcs] STEP...\n"
 		   "  --to      the control stack's MAVLink port (default 127.0.0.1:14660)\n"
 		   "  --listen  where its telemetry comes (its peer; default 127.0.0.1:14661)\n"
-		   "  STEP      arm | disarm | depth M | surge X (-1..1) | wait S | expect TEXT S\n");
+		   "  STEP      arm | disarm | depth M (0..100) | surge X (-1..1) | wait S | expect TEXT S\n"
+		   "            (S in seconds, 0..3600)\n");
+}
+
+/* Run (or with dry, only check) the steps argv[i..argc).  0 done, 1 a step failed, 2 a bad step. */
+static int run_steps(struct peer *p, int argc, char **argv, int i, bool dry)
+{
+	for (; i < argc; i++) {
+		const char *s = argv[i];
+		char *end = NULL;
+		bool ok = true;
+		if (!strcmp(s, "arm") || !strcmp(s, "disarm")) {
+			if (dry)
+				continue;
+			printf("-> %s\n", s);
+			ok = command(p, MAV_CMD_COMPONENT_ARM_DISARM, !strcmp(s, "arm") ? 1.0f : 0.0f);
+		} else if ((!strcmp(s, "depth") || !strcmp(s, "surge") || !strcmp(s, "wait")) && i + 1 < argc) {
+			double v = strtod(argv[++i], &end);
+			double lo = s[0] == 'd' ? 0 : s[0] == 's' ? -1 : 0, hi = s[0] == 'd' ? 100 : s[0] == 's' ? 1 : 3600;
+			if (*end || !isfinite(v) || v < lo || v > hi) {
+				fprintf(stderr, "divebuddy-cmd: %s '%s': expected a number in [%g, %g]\n", s, argv[i], lo, hi);
+				return 2;
+			}
+			if (dry)
+				continue;
+			printf("-> %s %g\n", s, v);
+			if (s[0] == 'd') {
+				p->depth_m = (float)v;
+				p->have_depth = true;
+			} else if (s[0] == 's') {
+				p->surge = (float)v;
+				p->have_surge = true;
+			} else {
+				serve(p, (int)(v * 1000), NULL);
+			}
+		} else if (!strcmp(s, "expect") && i + 2 < argc) {
+			p->pattern = argv[++i];
+			double secs = strtod(argv[++i], &end);
+			if (*end || !(secs >= 0 && secs <= 3600)) {
+				fprintf(stderr, "divebuddy-cmd: expect '%s' '%s': expected TEXT SECONDS\n", p->pattern, argv[i]);
+				return 2;
+			}
+			if (dry) {
+				p->pattern = NULL;
+				continue;
+			}
+			printf("-> expect \"%s\" within %g s\n", p->pattern, secs);
+			p->text_seen = match_history(p); /* it may have come already */
+			if (!p->text_seen)
+				serve(p, (int)(secs * 1000), seen);
+			ok = p->text_seen;
+			p->pattern = NULL;
+		} else {
+			fprintf(stderr, "divebuddy-cmd: bad step '%s'\n", s);
+			usage(stderr);
+			return 2;
+		}
+		if (!ok) {
+			printf("divebuddy-cmd: step '%s' failed (last text: %s)\n", s, p->last_text);
+			return 1;
+		}
+	}
+	return 0;
 }
 
 int main(int argc, char **argv)
@@ -220,6 +282,8 @@ int main(int argc, char **argv)
 		}
 	}
 	static struct peer p;
+	if (run_steps(&p, argc, argv, i, true))
+		return 2; /* a bad step: nothing was sent */
 	struct sockaddr_in me;
 	if (!key_path || parse_addr(to, &p.to) || parse_addr(listen_at, &me) || (strcmp(as, "vision") && strcmp(as, "gcs"))) {
 		fprintf(stderr, "divebuddy-cmd: %s\n", !key_path ? "--key FILE is required" : "bad --to, --listen or --as");
@@ -243,52 +307,9 @@ int main(int argc, char **argv)
 		return 1;
 	}
 	p.ack_result = -1;
-	for (; i < argc; i++) {
-		const char *s = argv[i];
-		char *end = NULL;
-		bool ok = true;
-		if (!strcmp(s, "arm") || !strcmp(s, "disarm")) {
-			printf("-> %s\n", s);
-			ok = command(&p, MAV_CMD_COMPONENT_ARM_DISARM, !strcmp(s, "arm") ? 1.0f : 0.0f);
-		} else if ((!strcmp(s, "depth") || !strcmp(s, "surge") || !strcmp(s, "wait")) && i + 1 < argc) {
-			double v = strtod(argv[++i], &end);
-			if (*end || !isfinite(v)) {
-				fprintf(stderr, "divebuddy-cmd: %s '%s': expected a number\n", s, argv[i]);
-				return 2;
-			}
-			printf("-> %s %g\n", s, v);
-			if (s[0] == 'd') {
-				p.depth_m = (float)v;
-				p.have_depth = true;
-			} else if (s[0] == 's') {
-				p.surge = (float)v;
-				p.have_surge = true;
-			} else {
-				serve(&p, (int)(v * 1000), NULL);
-			}
-		} else if (!strcmp(s, "expect") && i + 2 < argc) {
-			p.pattern = argv[++i];
-			double secs = strtod(argv[++i], &end);
-			if (*end || !(secs >= 0)) {
-				fprintf(stderr, "divebuddy-cmd: expect '%s' '%s': expected TEXT SECONDS\n", p.pattern, argv[i]);
-				return 2;
-			}
-			printf("-> expect \"%s\" within %g s\n", p.pattern, secs);
-			p.text_seen = match_history(&p); /* it may have come already */
-			if (!p.text_seen)
-				serve(&p, (int)(secs * 1000), seen);
-			ok = p.text_seen;
-			p.pattern = NULL;
-		} else {
-			fprintf(stderr, "divebuddy-cmd: bad step '%s'\n", s);
-			usage(stderr);
-			return 2;
-		}
-		if (!ok) {
-			printf("divebuddy-cmd: step '%s' failed (last text: %s)\n", s, p.last_text);
-			return 1;
-		}
-	}
+	int rc = run_steps(&p, argc, argv, i, false);
+	if (rc)
+		return rc;
 	printf("divebuddy-cmd: all steps done\n");
 	return 0;
 }

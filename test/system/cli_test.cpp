@@ -34,7 +34,8 @@ void expect_usage_error(const Case &c)
 
 TEST(Cli, HelpExitsZeroAndDocumentsFlags)
 {
-	for (const char *p : {"divebuddy-control", "divebuddy-sim", "divebuddy-vision", "divebuddy-keygen"}) {
+	for (const char *p : {"divebuddy-control", "divebuddy-sim", "divebuddy-vision", "divebuddy-keygen",
+			      "divebuddy-drives", "divebuddy-cmd"}) {
 		auto r = run({bin(p), "--help"});
 		EXPECT_EQ(r.status, 0) << p;
 		EXPECT_NE(r.out.find("usage: "), std::string::npos) << p << " --help printed: " << r.out;
@@ -68,6 +69,16 @@ TEST(Cli, UnknownFlagsAndBadValuesExitTwoWithUsage)
 		{{bin("divebuddy-framegrab"), "--ring", "/x", "-Q"}, "unknown option '-Q'"},
 		{{bin("divebuddy-keygen")}, "usage:"},
 		{{bin("divebuddy-keygen"), "--bogus"}, "usage:"},
+		{{bin("divebuddy-drives")}, "--can IFACE is required"},
+		{{bin("divebuddy-drives"), "--can", "vcan0", "--hold", "-1"}, "--hold"},
+		{{bin("divebuddy-drives"), "--can", "vcan0", "--pdo-timeout-ms", "0"}, "--pdo-timeout-ms"},
+		{{bin("divebuddy-cmd")}, "--key FILE is required"},
+		// A bad step is refused before anything is sent, even after good ones.
+		{{bin("divebuddy-cmd"), "--key", "/nonexistent", "arm", "surge", "2"}, "surge '2'"},
+		{{bin("divebuddy-cmd"), "--key", "/nonexistent", "wait", "-1"}, "wait '-1'"},
+		{{bin("divebuddy-cmd"), "--key", "/nonexistent", "fly"}, "bad step 'fly'"},
+		{{bin("divebuddy-sim"), "--emulate-drives", "vcan0", "--drive-faults", "1 melt 2"}, "--drive-faults"},
+		{{bin("divebuddy-sim"), "--emulate-drives", "vcan0", "--for", "-3"}, "--for"},
 	};
 	for (const auto &c : cases)
 		expect_usage_error(c);
