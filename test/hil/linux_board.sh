@@ -24,10 +24,16 @@ hil_board_config "$dir" || hil_fail "cannot write the configuration"
 cp "$dir/hardware.ini" "$HIL_ARTEFACTS/linux_board.hardware.ini"
 
 log=$HIL_ARTEFACTS/linux_board.candump.log
-candump -L -r 8388608 vcan0 > "$log" &
+candump -L -d -r 8388608 vcan0 > "$log" &
 dumppid=$!
 pids="$pids $dumppid"
 hil_wait 20 hil_can_listening vcan0 || hil_fail "candump never started listening on vcan0"
+# Drive HL's EMCY (0x080 + 13) on its own, filtered by the kernel: a few frames, so this log is
+# complete even when the full one falls behind on a loaded machine.
+emcy_log=$HIL_ARTEFACTS/linux_board.emcy.log
+candump -L vcan0,08D:7FF > "$emcy_log" &
+emcypid=$!
+pids="$pids $emcypid"
 # Drive HL (leg 2) faults 14 s into the emulation, while the robot swims.
 "$bin/divebuddy-sim" --emulate-drives vcan0 --emulate-devices "$dir" --for 60 --drive-faults '14 fault 2' \
   > "$HIL_ARTEFACTS/linux_board.sim.log" 2>&1 &
@@ -51,6 +57,7 @@ cat "$HIL_ARTEFACTS/linux_board.cmd.log"
 [ "$cmd_rc" -eq 0 ] || hil_fail "the commanded dive did not go as expected (divebuddy-cmd exit $cmd_rc)"
 kill -INT "$simpid"; wait "$simpid" 2> /dev/null
 hil_candump_stop "$dumppid" "$log"
+hil_candump_stop "$emcypid" "$emcy_log"
 cat "$HIL_ARTEFACTS/linux_board.control.log"
 grep '^\[control\]\|^divebuddy-sim:' "$HIL_ARTEFACTS/linux_board.sim.log"
 
@@ -68,7 +75,7 @@ for node in 11 12 13 14 15 16; do
 done
 targets=$(grep ' vcan0 20B#' "$log" | cut -d'#' -f2 | cut -c1-8 | sort -u | wc -l)
 [ "$targets" -gt 50 ] || hil_fail "FL's setpoint took only $targets values: the legs did not swim"
-grep -q ' vcan0 08D#' "$log" || hil_fail "no EMCY (0x08D) from drive HL on the wire"
+grep -q ' vcan0 08D#1023' "$emcy_log" || hil_fail "no EMCY 0x2310 (over-current) from drive HL (0x08D) on the wire: $(cat "$emcy_log")"
 # Its sensors, and its mode on the serial console.
 grep -q '^\[control\].*sensors ready' "$HIL_ARTEFACTS/linux_board.sim.log" ||
   hil_fail "the control stack never reported its sensors ready on the console"
