@@ -25,7 +25,7 @@
 #include "db_frame_ring.h"
 #include "db_mav.h"
 #include "db_robot.h"
-#include "hil_drives.h"
+#include "hil_devices.h"
 #include "lockstep.h"
 #include "faults.h"
 #include "oled_png.h"

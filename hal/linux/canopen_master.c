@@ -450,9 +450,9 @@ static void sdo_response(struct canopen_master *m, struct canopen_node *n, const
 
 static void on_tpdo1(struct canopen_master *m, struct canopen_node *n, const struct db_can_frame *f, uint64_t now_us)
 {
-	/* The loop's time, not the frame's receive stamp: that one comes from the wall clock through
-	 * SO_TIMESTAMP, and a clock step (NTP, gpsd) would disable or trip the PDO timeout. */
-	(void)f->timestamp_us;
+	/* The loop's time, not the frame's receive stamp (f->timestamp_us): that one comes from the
+	 * wall clock through SO_TIMESTAMP, and a clock step (NTP, gpsd) would disable or trip the PDO
+	 * timeout. */
 	const uint64_t t_us = now_us;
 	if (f->dlc != 8) {
 		m->stats.rx_bad_length++;
@@ -501,7 +501,7 @@ static void on_tpdo1(struct canopen_master *m, struct canopen_node *n, const str
 	}
 }
 
-static void on_tpdo2(struct canopen_master *m, struct canopen_node *n, const struct db_can_frame *f, uint64_t now_us)
+static void on_tpdo2(struct canopen_master *m, struct canopen_node *n, const struct db_can_frame *f)
 {
 	if (f->dlc != 6) {
 		m->stats.rx_bad_length++;
@@ -510,21 +510,16 @@ static void on_tpdo2(struct canopen_master *m, struct canopen_node *n, const str
 	int32_t vel = (int32_t)get_u32(&f->data[0]);
 	int16_t temp = (int16_t)get_u16(&f->data[4]);
 	double vmax = 2.0 * m->cfg.max_speed_rad_s * m->counts_per_rad;
-	bool ok = true;
 	if (fabs((double)vel) > vmax) {
 		m->stats.rx_out_of_range++;
-		ok = false;
 	} else {
 		n->vel_counts_s = vel;
 	}
 	if (temp < -400 || temp > 2000) { /* -40..200 C: anything else is a broken sensor or frame */
 		m->stats.rx_out_of_range++;
-		ok = false;
 	} else {
 		n->temperature_dc = temp;
 	}
-	if (ok)
-		n->tpdo2_us = f->timestamp_us ? f->timestamp_us : now_us;
 }
 
 static void on_emcy(struct canopen_master *m, struct canopen_node *n, const struct db_can_frame *f)
@@ -671,7 +666,7 @@ static void on_frame(struct canopen_master *m, const struct db_can_frame *f, uin
 		return;
 	case CANOPEN_COB_TPDO2:
 		if (n->phase == CANOPEN_PHASE_READY)
-			on_tpdo2(m, n, f, now_us);
+			on_tpdo2(m, n, f);
 		return;
 	case CANOPEN_COB_SDO_TX: sdo_response(m, n, f, now_us); return;
 	case CANOPEN_COB_HEARTBEAT: on_heartbeat(m, n, f, now_us); return;

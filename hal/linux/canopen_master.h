@@ -206,7 +206,7 @@ struct canopen_node {
 	int64_t pos_counts; /* unwrapped */
 	int32_t vel_counts_s;
 	int16_t current_permille, temperature_dc;
-	uint64_t tpdo1_us, tpdo2_us;
+	uint64_t tpdo1_us;         /* loop time of the last TPDO1 (supervision) */
 	bool pdo_lost;
 	/* process data out (RPDO1, RPDO2) */
 	enum canopen_target target;

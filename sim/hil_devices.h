@@ -8,8 +8,8 @@
 // the SSD1306 behind the I2C host socket (sim/i2c_host.h).  A level robot at rest at a given
 // depth, with each sensor's noise (the physics behind them is the next step).
 // `divebuddy-sim --emulate-drives IFACE --emulate-devices DIR [--for S]` runs it.
-#ifndef SIM_HIL_DRIVES_H
-#define SIM_HIL_DRIVES_H
+#ifndef SIM_HIL_DEVICES_H
+#define SIM_HIL_DEVICES_H
 
 #include <string>
 

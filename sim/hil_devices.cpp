@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "hil_drives.h"
+#include "hil_devices.h"
 
 #include <cerrno>
 #include <csignal>
