@@ -29,6 +29,7 @@ TARGET  := $(TRIPLET)$(if $(SAN),-san)
 BUILD   := $(or $(BUILD_DIR),build/$(TARGET))
 GEN     := $(BUILD)/gen
 VENV    := build/venv
+VENV_CANOPEN := build/venv-canopen
 
 CC         := $(CROSS_COMPILE)gcc
 CXX        := $(CROSS_COMPILE)g++
@@ -173,7 +174,7 @@ all: deps
 build-all: $(PROGRAMS) $(TEST_BINS) $(BENCH_BINS) $(HIL_BINS)
 
 deps:
-	@tools/deps.sh $(VENV)
+	@tools/deps.sh $(VENV) $(VENV_CANOPEN)
 
 test: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) build-all
@@ -204,7 +205,7 @@ install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/divebuddy/config/scenarios
 	install -m 0755 $(PROGRAMS) $(DESTDIR)$(PREFIX)/bin/
 	install -d $(DESTDIR)$(PREFIX)/share/divebuddy/config/missions
-	install -m 0644 config/*.ini $(DESTDIR)$(PREFIX)/share/divebuddy/config/
+	install -m 0644 config/*.ini config/*.eds $(DESTDIR)$(PREFIX)/share/divebuddy/config/
 	install -m 0644 config/missions/*.mission $(DESTDIR)$(PREFIX)/share/divebuddy/config/missions/
 	install -m 0644 config/scenarios/*.ini $(DESTDIR)$(PREFIX)/share/divebuddy/config/scenarios/
 

@@ -57,6 +57,10 @@ struct Cia402Drive::Impl {
 	bool rpdo_pending[2] = {false, false};
 	uint8_t rpdo_data[2][8] = {};
 	unsigned tpdo_sync_count[2] = {0, 0};
+	// event-driven TPDOs (types 0, 254, 255): what each sent last, to send again on a change
+	bool tpdo_sent_once[2] = {false, false};
+	uint8_t tpdo_last[2][8] = {};
+	unsigned tpdo_last_len[2] = {0, 0};
 	// SDO segmented upload
 	bool seg_active = false;
 	std::string seg_data;
@@ -102,7 +106,11 @@ struct Cia402Drive::Impl {
 		uint8_t id = p.node_id;
 		add(0x1000, 0, 4, false, false, p.device_type);
 		add(0x1001, 0, 1, false, false, 0);
+		// CiA 301 has these where the device consumes SYNC and produces EMCY; here they say the
+		// predefined connection set, and stay so (read-only)
+		add(0x1005, 0, 4, false, false, 0x080);
 		add(0x1008, 0, 0, false, false, 0);
+		add(0x1014, 0, 4, false, false, 0x080u + id);
 		add(0x1017, 0, 2, true, false, 0);
 		add(0x1018, 0, 1, false, false, 1);
 		add(0x1018, 1, 4, false, false, 0); // vendor id: none registered
@@ -147,6 +155,7 @@ struct Cia402Drive::Impl {
 		add(0x60C2, 0, 1, false, false, 2);
 		add(0x60C2, 1, 1, true, false, 1);
 		add(0x60C2, 2, 1, true, false, uint8_t(-3), true);
+		add(0x6502, 0, 4, false, false, 0x00000080); // supported drive modes: CSP only (CiA 402 bit 7)
 		add(0x2010, 0, 2, false, true, 250, true);
 		state = State::NotReady;
 		last_cw = 0;
@@ -365,13 +374,11 @@ struct Cia402Drive::Impl {
 		}
 	}
 
-	void send_tpdo(unsigned k)
+	// The TPDO's data as its map has it now; its length in bytes.
+	unsigned tpdo_payload(unsigned k, uint8_t *d)
 	{
-		uint16_t comm = uint16_t(0x1800 + k), map = uint16_t(0x1A00 + k);
-		uint32_t cob = get(comm, 1);
-		if (cob & 0x80000000u)
-			return;
-		uint8_t d[8] = {};
+		uint16_t map = uint16_t(0x1A00 + k);
+		std::memset(d, 0, 8);
 		unsigned n = get(map), off = 0;
 		for (unsigned s = 1; s <= n && s <= 8; s++) {
 			uint32_t m = get(map, uint8_t(s));
@@ -388,8 +395,34 @@ struct Cia402Drive::Impl {
 				d[off + b] = uint8_t(v >> (8 * b));
 			off += bytes;
 		}
-		send(cob & 0x7FF, uint8_t(off > 8 ? 8 : off), d);
+		return off > 8 ? 8 : off;
+	}
+
+	void send_tpdo(unsigned k)
+	{
+		uint32_t cob = get(uint16_t(0x1800 + k), 1);
+		if (cob & 0x80000000u)
+			return;
+		uint8_t d[8];
+		unsigned len = tpdo_payload(k, d);
+		send(cob & 0x7FF, uint8_t(len), d);
+		std::memcpy(tpdo_last[k], d, 8);
+		tpdo_last_len[k] = len;
+		tpdo_sent_once[k] = true;
 		cnt.tpdos_sent++;
+	}
+
+	// An event-driven TPDO goes out when its data differs from what it sent last (CiA 402: the
+	// statusword's and the actual values' changes are the events), and once on entering
+	// Operational.  No inhibit time: the caller's rate bounds it (process(): once a tick).
+	void send_tpdo_if_changed(unsigned k)
+	{
+		if (get(uint16_t(0x1800 + k), 1) & 0x80000000u)
+			return;
+		uint8_t d[8];
+		unsigned len = tpdo_payload(k, d);
+		if (!tpdo_sent_once[k] || len != tpdo_last_len[k] || std::memcmp(d, tpdo_last[k], 8) != 0)
+			send_tpdo(k);
 	}
 
 	void update_leg()
@@ -443,6 +476,8 @@ struct Cia402Drive::Impl {
 		set(0x6041, 0, statusword());
 		for (unsigned k = 0; k < 2; k++) {
 			uint32_t type = get(uint16_t(0x1800 + k), 2);
+			if (type == 0)
+				send_tpdo_if_changed(k); // acyclic synchronous
 			if (type == 0 || type > 240)
 				continue;
 			if (++tpdo_sync_count[k] >= type) {
@@ -610,7 +645,11 @@ struct Cia402Drive::Impl {
 			return;
 		cnt.nmt_commands++;
 		switch (f.data[0]) {
-		case 0x01: nmt = 0x05; break;
+		case 0x01:
+			if (nmt != 0x05)
+				tpdo_sent_once[0] = tpdo_sent_once[1] = false; // event TPDOs: once on entering
+			nmt = 0x05;
+			break;
 		case 0x02: nmt = 0x04; break;
 		case 0x80: nmt = 0x7F; break;
 		case 0x81: reset_node(); bootup(); break;
@@ -660,6 +699,10 @@ struct Cia402Drive::Impl {
 		// states that move on their own are reported at the next SYNC, as a real drive's would be
 		if (state == State::NotReady || state == State::FaultReactionActive)
 			step_state();
+		if (nmt == 0x05)
+			for (unsigned k = 0; k < 2; k++)
+				if (get(uint16_t(0x1800 + k), 2) >= 254)
+					send_tpdo_if_changed(k);
 		uint32_t hb = get(0x1017);
 		if (hb && !hb_stopped && now_us >= next_hb_us) {
 			send(0x700u + p.node_id, 1, &nmt);

@@ -8,10 +8,13 @@
 //     segmented upload for the device name 0x1008 or any longer value), 2 RPDOs and 2 TPDOs whose
 //     communication (0x1400/0x1401, 0x1800/0x1801) and mapping (0x1600/0x1601, 0x1A00/0x1A01)
 //     objects the master writes; synchronous RPDOs are applied at the next SYNC, synchronous TPDOs
-//     sampled and sent on each SYNC, event RPDOs (type 255) applied on receipt; EMCY on a fault
-//     and on an RPDO of the wrong length (0x8210).
+//     sampled and sent on each (n-th) SYNC, event RPDOs (254/255) applied on receipt, event TPDOs
+//     (254/255; 0 at a SYNC) sent when their data changed; EMCY on a fault and on an RPDO of the
+//     wrong length (0x8210, 0x8220); 0x1005/0x1014 read-only at the predefined connection set.
 //   - CiA 402: the state machine (controlword 0x6040 / statusword 0x6041) with its faults, quick
-//     stop (option code 0x605A), fault reset; modes 0x6060/0x6061 (CSP = 8 only).
+//     stop (option code 0x605A), fault reset; modes 0x6060/0x6061 (CSP = 8 only, 0x6502 says so).
+// config/divebuddy-drive.eds is its electronic data sheet, for third-party masters; a unit test
+// holds the two to each other (test/unit/drive_eds_test.cpp).
 // The physical leg comes from outside (Params::physics: the simulator's ODE leg model later); with
 // none the drive is ideal: the position follows the setpoint at each SYNC.  setpoint() is what it
 // was commanded, in leg units.

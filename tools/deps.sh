@@ -1,12 +1,17 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
 # make deps: install what divebuddy needs on Debian 12, only what is missing.  Idempotent and quick
-# when everything is there.  Usage: tools/deps.sh VENV_DIR
+# when everything is there.  Usage: tools/deps.sh VENV_DIR [CANOPEN_VENV_DIR]
 set -euo pipefail
-venv=${1:?usage: tools/deps.sh VENV_DIR}
+venv=${1:?usage: tools/deps.sh VENV_DIR [CANOPEN_VENV_DIR]}
+canopen_venv=${2:-$(dirname "$venv")/venv-canopen}
 
 # tunable: the pinned MAVLink generator.  Bumping it regenerates the headers (build/*/gen).
 PYMAVLINK_VERSION=2.4.50
+# tunable: the HIL interop test's independent CANopen peers (test/hil/canopen_interop.sh), with
+# every package pip fetches for them pinned, so that a new release of a dependency cannot change
+# the peer under the test.  python-can's socketcan interface needs only the standard library.
+CANOPEN_PINS=(canopen==2.4.1 python-can==4.6.1 packaging==26.4 typing_extensions==4.16.0 wrapt==1.17.3)
 
 debs=(
   build-essential pkg-config python3 python3-venv
@@ -61,4 +66,21 @@ if [[ ! -x "$venv/bin/mavgen.py" ]] || [[ "$(cat "$venv/.pinned" 2>/dev/null)" !
   /usr/bin/python3 -m venv "$venv"
   "$venv/bin/pip" install -q --disable-pip-version-check "$want"
   echo "$want" > "$venv/.pinned"
+fi
+
+# canopen (PyPI) and python-can in a venv of their own: the HIL guest runs it over 9p with the
+# interpreter the image carries (tools/hil/mkinitramfs.sh), so it is made from /usr/bin/python3
+# too, and it is kept apart from the generator's.
+want="${CANOPEN_PINS[*]}"
+if [[ ! -x "$canopen_venv/bin/python" ]] || [[ "$(cat "$canopen_venv/.pinned" 2>/dev/null)" != "$want" ]]; then
+  echo "make deps: installing $want into $canopen_venv"
+  rm -rf "$canopen_venv"
+  /usr/bin/python3 -m venv "$canopen_venv"
+  "$canopen_venv/bin/pip" install -q --disable-pip-version-check --no-deps "${CANOPEN_PINS[@]}"
+  # --no-deps takes the pins as the whole set: pip check says whether they still satisfy each other.
+  if ! out=$("$canopen_venv/bin/pip" check --disable-pip-version-check 2>&1); then
+    echo "make deps: $canopen_venv: $out" >&2
+    exit 1
+  fi
+  echo "$want" > "$canopen_venv/.pinned"
 fi

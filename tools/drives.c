@@ -3,7 +3,9 @@
  * divebuddy-drives: bring up the six leg drives on a CAN interface with the control stack's own
  * CANopen master, and say what happened: each node's boot-up, device name, PDO configuration and
  * CiA 402 state; with --enable, Operation Enabled and a hold at the current position for a while.
- * For the robot's bench bring-up (docs/hardware.md) and the HIL suite (test/hil/canopen_boot.sh).
+ * --nodes brings up fewer, or other ids: one drive on the bench, or a third-party drive.
+ * For the robot's bench bring-up (docs/hardware.md) and the HIL suite (test/hil/canopen_boot.sh,
+ * test/hil/canopen_interop.sh).
  * Exit status: 0 every drive got there, 1 one did not (the report says which), 2 usage.
  */
 #include <errno.h>
@@ -23,15 +25,42 @@
 static void usage(FILE *f)
 {
 	fprintf(f,
-		"usage: divebuddy-drives --can IFACE [--enable] [--hold S] [--timeout S] [--json FILE]\n"
+		"usage: divebuddy-drives --can IFACE [--nodes ID,...] [--enable] [--hold S] [--timeout S] [--json FILE]\n"
 		"  --can IFACE    the CAN interface (can0 on the robot, vcan0 in the HIL suite)\n"
+		"  --nodes ID,... the drives' node ids, 1 to %d distinct ones in 1..127, legs 0, 1, ... in\n"
+		"                 that order (default 11,12,13,14,15,16: config/aqua.ini [legs] can_node_id)\n"
 		"  --enable       drive every leg to Operation Enabled, then hold its position\n"
 		"  --hold S       how long to hold (default 2)\n"
 		"  --timeout S    how long the drives may take to boot and configure (default 3)\n"
 		"  --json FILE    write the result as JSON (per node: ready, state, name, counters)\n"
 		"  --heartbeat-timeout-ms N, --pdo-timeout-ms N\n"
 		"                 supervision timeouts (defaults 125 and 32: the control stack's); longer\n"
-		"                 ones for a CPU that cannot keep real time (the HIL suite under QEMU)\n");
+		"                 ones for a CPU that cannot keep real time (the HIL suite under QEMU)\n",
+		CANOPEN_MAX_NODES);
+}
+
+/* "11,12,...": 1..CANOPEN_MAX_NODES distinct ids in 1..127; their count, or 0 if not so. */
+static unsigned parse_nodes(const char *arg, uint8_t *ids)
+{
+	unsigned n = 0;
+	const char *p = arg;
+	for (;;) {
+		char *end = NULL;
+		if (*p < '0' || *p > '9')
+			return 0; /* also "", ",", a sign or a space */
+		long v = strtol(p, &end, 10);
+		if (v < 1 || v > 127 || n == CANOPEN_MAX_NODES)
+			return 0;
+		for (unsigned k = 0; k < n; k++)
+			if (ids[k] == v)
+				return 0;
+		ids[n++] = (uint8_t)v;
+		if (*end == '\0')
+			return n;
+		if (*end != ',')
+			return 0;
+		p = end + 1;
+	}
 }
 
 static uint64_t mono_us(void)
@@ -79,11 +108,14 @@ int main(int argc, char **argv)
 	bool enable = false;
 	double hold_s = 2, timeout_s = 3;
 	long hb_timeout_ms = 0, pdo_timeout_ms = 0;
+	uint8_t node_ids[CANOPEN_MAX_NODES];
+	unsigned n_node_ids = 0; /* 0: the default six */
 	static const struct option opts[] = {{"can", required_argument, 0, 'c'},   {"enable", no_argument, 0, 'e'},
 					     {"hold", required_argument, 0, 'H'},  {"timeout", required_argument, 0, 't'},
 					     {"json", required_argument, 0, 'j'},  {"help", no_argument, 0, 'h'},
 					     {"heartbeat-timeout-ms", required_argument, 0, 'B'},
 					     {"pdo-timeout-ms", required_argument, 0, 'P'},
+					     {"nodes", required_argument, 0, 'n'},
 					     {0, 0, 0, 0}};
 	for (int o; (o = getopt_long(argc, argv, "", opts, NULL)) != -1;) {
 		char *end = NULL;
@@ -113,6 +145,16 @@ int main(int argc, char **argv)
 			*(o == 'B' ? &hb_timeout_ms : &pdo_timeout_ms) = v;
 			break;
 		}
+		case 'n':
+			n_node_ids = parse_nodes(optarg, node_ids);
+			if (!n_node_ids) {
+				fprintf(stderr,
+					"divebuddy-drives: --nodes '%s': expected 1 to %d distinct node ids in 1..127, "
+					"comma-separated\n",
+					optarg, CANOPEN_MAX_NODES);
+				return 2;
+			}
+			break;
 		case 'h': usage(stdout); return 0;
 		default: usage(stderr); return 2;
 		}
@@ -137,6 +179,10 @@ int main(int argc, char **argv)
 		cfg.heartbeat_timeout_ms = (uint32_t)hb_timeout_ms;
 	if (pdo_timeout_ms)
 		cfg.pdo_timeout_us = (uint32_t)pdo_timeout_ms * 1000u;
+	if (n_node_ids) {
+		cfg.n_nodes = n_node_ids;
+		memcpy(cfg.node_id, node_ids, n_node_ids);
+	}
 	if (canopen_master_init(&m, &cfg, &can.port, err)) {
 		fprintf(stderr, "divebuddy-drives: %s\n", err);
 		can_socketcan_close(&can);

@@ -72,6 +72,11 @@ TEST(Cli, UnknownFlagsAndBadValuesExitTwoWithUsage)
 		{{bin("divebuddy-drives")}, "--can IFACE is required"},
 		{{bin("divebuddy-drives"), "--can", "vcan0", "--hold", "-1"}, "--hold"},
 		{{bin("divebuddy-drives"), "--can", "vcan0", "--pdo-timeout-ms", "0"}, "--pdo-timeout-ms"},
+		{{bin("divebuddy-drives"), "--can", "vcan0", "--nodes", "11,11"}, "--nodes '11,11'"},
+		{{bin("divebuddy-drives"), "--can", "vcan0", "--nodes", "0"}, "--nodes '0'"},
+		{{bin("divebuddy-drives"), "--can", "vcan0", "--nodes", "128"}, "--nodes '128'"},
+		{{bin("divebuddy-drives"), "--can", "vcan0", "--nodes", "11,"}, "--nodes '11,'"},
+		{{bin("divebuddy-drives"), "--can", "vcan0", "--nodes", "1,2,3,4,5,6,7"}, "--nodes"},
 		{{bin("divebuddy-cmd")}, "--key FILE is required"},
 		// A bad step is refused before anything is sent, even after good ones.
 		{{bin("divebuddy-cmd"), "--key", "/nonexistent", "arm", "surge", "2"}, "surge '2'"},

@@ -8,6 +8,10 @@
 #   - busybox (every applet not shadowed by a host tool) and dash as /bin/sh; /init;
 #   - the host programs of tools/hil/host-tools (iproute2, can-utils, v4l2-ctl, coreutils timeout);
 #   - the kernel modules of tools/hil/modules, the virtio/9p ones, and their dependencies;
+#   - Debian's Python (the interpreter /usr/bin/python3 points to, and its standard library less
+#     the test suite, IDLE, Tk, ensurepip, lib2to3 and the static libpython of config-*), for the
+#     HIL tests' independent CANopen peers (test/hil/py/; their packages stay in
+#     build/venv-canopen, reached over 9p like the rest of the repository);
 #   - every shared library of those programs and of the BINARY arguments (the repository's built
 #     programs and tests), at the paths ldd resolves them to.
 # The binaries themselves, the tests and config/ are not copied: the guest mounts the repository
@@ -16,9 +20,10 @@
 # 9p: the dynamic loader's page faults make one 9p round trip each, and the simulator then took
 # 5-20 s to start instead of 2.5 s; in the image they cost ~3 s of boot (docs/hil.md).
 #
-# The cache key is a hash over every input file's path, size and mtime, the kernel version, the
-# lists and this script; OUT_DIR/initramfs.cpio.key holds it.  The image is an uncompressed newc
-# cpio: decompressing in the emulated CPU would cost more than reading the extra bytes.
+# The cache key is a hash over every input file's path, size and mtime (each file of Python's
+# standard library among them), the kernel version, the lists and this script;
+# OUT_DIR/initramfs.cpio.key holds it.  The image is an uncompressed newc cpio: decompressing in
+# the emulated CPU would cost more than reading the extra bytes.
 set -euo pipefail
 kver=${1:?usage: mkinitramfs.sh KERNEL_VERSION OUT_DIR BINARY...}
 outdir=${2:?usage: mkinitramfs.sh KERNEL_VERSION OUT_DIR BINARY...}
@@ -56,6 +61,24 @@ while read -r t; do
   tools+=("$(readlink -f "$p")")
 done < <(list "$here/host-tools")
 
+# Python: Debian's interpreter, the one build/venv-canopen was made from (tools/deps.sh), and its
+# standard library.  __pycache__ stays: without it every import would compile again on each boot,
+# under emulation.  Left out: what no test imports.  A host without /usr/bin/python3 (make deps
+# installs it) gives an image without Python, and the tests that need it fail.
+python= pystdlib= pyfiles=()
+if [[ -x /usr/bin/python3 ]]; then
+  python=$(readlink -f /usr/bin/python3) # /usr/bin/python3.11 on Debian 12
+  pystdlib=/usr/lib/${python##*/}
+  [[ -f $pystdlib/os.py ]] || die "no standard library for $python in $pystdlib"
+  tools+=("$python")
+  mapfile -t pyfiles < <(find "$pystdlib" \( -path "$pystdlib/test" -o -path "$pystdlib/idlelib" \
+    -o -path "$pystdlib/tkinter" -o -path "$pystdlib/turtledemo" -o -path "$pystdlib/ensurepip" \
+    -o -path "$pystdlib/lib2to3" -o -path "$pystdlib/config-*" \) -prune -o \( -type f -o -type l \) -print |
+    LC_ALL=C sort)
+fi
+pyext=()
+for f in "${pyfiles[@]}"; do [[ $f == */lib-dynload/*.so ]] && pyext+=("$f"); done
+
 # Module files in load order (modprobe resolves modules.dep); built-in ones need nothing.
 modlist=$(
   for m in "${modules[@]}"; do
@@ -75,16 +98,30 @@ libs_of() {
   done | sort -u
 }
 liblist=$(libs_of "$busybox" "${tools[@]}" "$@") || exit 1
-mapfile -t libs <<< "$liblist"
+# The Python extension modules' libraries: ldd over ~50 of them would add ~0.7 s to every check,
+# so their list is kept beside the image, keyed by the modules themselves (only a changed module
+# can need another library; the libraries' own changes count in the image's key below).
+pylibs=
+if ((${#pyext[@]})); then
+  pykey=$(keyof "python libraries" -- "${pyext[@]}")
+  pycache=$outdir/python-libs.list
+  if [[ -s $pycache && "$(head -n 1 "$pycache")" == "$pykey" ]]; then
+    pylibs=$(tail -n +2 "$pycache")
+  else
+    pylibs=$(libs_of "${pyext[@]}") || exit 1
+    printf '%s\n%s\n' "$pykey" "$pylibs" > "$pycache"
+  fi
+fi
+mapfile -t libs < <(printf '%s\n%s\n' "$liblist" "$pylibs" | sed '/^$/d' | LC_ALL=C sort -u)
 
 # ---- the image -------------------------------------------------------------------------------
-key=$(keyof "kernel $kver" -- "$busybox" "${tools[@]}" "${modfiles[@]}" "${libs[@]}" \
+key=$(keyof "kernel $kver" -- "$busybox" "${tools[@]}" "${modfiles[@]}" "${libs[@]}" "${pyfiles[@]}" \
   "$here/guest-init" "$here/modules" "$here/host-tools" "$here/mkinitramfs.sh")
 if [[ -s $image && "$(cat "$image.key" 2> /dev/null)" == "$key" ]]; then
   exit 0
 fi
 
-echo "hil: assembling initramfs (${#tools[@]} host tools, ${#modfiles[@]} modules, ${#libs[@]} libraries) -> $image"
+echo "hil: assembling initramfs (${#tools[@]} host tools, ${#modfiles[@]} modules, ${#libs[@]} libraries, ${#pyfiles[@]} Python files) -> $image"
 root=$(mktemp -d "$outdir/initramfs.XXXXXX")
 trap 'rm -rf "$root"' EXIT
 # Debian's merged-/usr layout, so that the paths ldd printed on the host hold in the guest too.
@@ -102,6 +139,12 @@ put() { # put HOST_FILE: copy (dereferenced) to the same path, under /usr, in th
 }
 for f in "${tools[@]}" "${libs[@]}" "${modfiles[@]}"; do [[ -n $f ]] && put "$f"; done
 
+if [[ -n $python ]]; then
+  # The standard library as it lies (symlinks such as sitecustomize.py dereferenced); python3 is
+  # the name build/venv-canopen/bin/python points to.
+  printf '%s\0' "${pyfiles[@]#/}" | tar -C / --null -T - -chf - | tar -C "$root" -xf -
+  ln -s "${python##*/}" "$root/usr/bin/python3"
+fi
 cp -L "$busybox" "$root/usr/bin/busybox"
 for a in $("$busybox" --list); do
   [[ $a == busybox ]] && continue
