@@ -582,11 +582,22 @@ static void job_modes(struct control *c, uint64_t now_us)
 		set_mode(c, CONTROL_MODE_DISARMED, "sensors ready");
 }
 
+/* The time a late job stands for: elapsed_us, at least its nominal period and at most
+ * CONTROL_MAX_TICK_PERIODS of them (0: the first run, the nominal period).  Exact for a tick
+ * that comes on time: (double)1000 * 1e-6 is the nominal 1e-3, bit for bit. */
+static double elapsed_s(uint64_t elapsed_us, double nominal_s)
+{
+	double dt = (double)elapsed_us * 1e-6;
+	if (!(dt > nominal_s))
+		return nominal_s;
+	return fmin(dt, CONTROL_MAX_TICK_PERIODS * nominal_s);
+}
+
 static void job_autopilot(struct control *c, uint64_t now_us)
 {
-	(void)now_us;
 	const struct control_config *k = c->cfg;
-	const double dt = c->autopilot_dt_s;
+	const double dt = elapsed_s(c->ticked ? now_us - c->last_autopilot_us : 0, c->autopilot_dt_s);
+	c->last_autopilot_us = now_us;
 	struct control_efforts e = {0};
 	bool swimming = c->mode == CONTROL_MODE_SWIM || c->mode == CONTROL_MODE_HOVER ||
 			c->mode == CONTROL_MODE_SURFACE;
@@ -630,7 +641,7 @@ static void job_gait(struct control *c, uint64_t now_us)
 	(void)now_us;
 	if (!mode_armed(c->mode))
 		return;
-	const double dt = (double)c->period_us * 1e-6;
+	const double dt = c->tick_dt_s;
 	enum gait_kind want = gait_of(c->mode);
 	if (gait_current(&c->gait) != want && c->gait.pending != want)
 		(void)gait_set(&c->gait, want); /* continuous: the gait hands each leg over */
@@ -643,17 +654,36 @@ static void job_gait(struct control *c, uint64_t now_us)
 	gait_step(&c->gait, &cmd, dt, c->legs);
 }
 
+/* Leg i's state carried forward to now: the drive measured it at timestamp_us (a SYNC period
+ * or more ago on CAN), and at full stroke a flipper moves 0.06 rad in 8 ms, which is the whole
+ * window the torque limit leaves the leg controller (firmware/leg.c step 4): held against a stale
+ * angle, the legs lose their stroke and the robot cannot dive.  At most LEG_PREDICT_MAX_US ahead;
+ * a sample from the future (a clock step) is taken as it is. */
+static struct hal_motor_state motor_now(const struct control *c, unsigned i)
+{
+	struct hal_motor_state m = c->motor[i];
+	if (m.timestamp_us && c->now_us > m.timestamp_us) {
+		uint64_t age_us = c->now_us - m.timestamp_us;
+		if (age_us > LEG_PREDICT_MAX_US)
+			age_us = LEG_PREDICT_MAX_US;
+		if (isfinite(m.velocity_rad_s))
+			m.angle_rad += m.velocity_rad_s * ((double)age_us * 1e-6);
+	}
+	return m;
+}
+
 static void job_legs(struct control *c, uint64_t now_us)
 {
 	(void)now_us;
 	if (!mode_armed(c->mode))
 		return;
-	const double dt = (double)c->period_us * 1e-6;
+	const double dt = c->tick_dt_s;
 	for (unsigned i = 0; i < DB_LEGS; i++) {
 		if (c->legs_stopped & (1u << i))
 			continue;
 		struct hal_motor_cmd cmd;
-		c->leg_flags[i] = leg_control_step(&c->leg, i, &c->legs[i], &c->motor[i], dt, &cmd);
+		const struct hal_motor_state meas = motor_now(c, i);
+		c->leg_flags[i] = leg_control_step(&c->leg, i, &c->legs[i], &meas, dt, &cmd);
 		if (hal_motor_command(&c->hal->motor, i, &cmd))
 			c->count.motor_errors++;
 	}
@@ -1080,6 +1110,7 @@ int control_init(struct control *c, const struct db_robot *robot, const struct c
 void control_tick(struct control *c, uint64_t now_us)
 {
 	c->now_us = now_us;
+	c->tick_dt_s = elapsed_s(c->ticked ? now_us - c->last_tick_us : 0, (double)c->period_us * 1e-6);
 	uint64_t t0 = hal_clock_now_ns(&c->hal->clock);
 	for (unsigned i = 0; i < N_JOBS; i++) {
 		if (--c->job_countdown[i])
@@ -1090,6 +1121,8 @@ void control_tick(struct control *c, uint64_t now_us)
 		loopstats_add(&c->job_stats[i], sat32(t1 - t0));
 		t0 = t1;
 	}
+	c->last_tick_us = now_us;
+	c->ticked = true;
 	c->count.ticks++;
 }
 

@@ -50,6 +50,13 @@ struct control_efforts {
 	double surge, heave, roll, pitch, yaw;
 };
 
+/* The most periods one late tick (or autopilot run) makes up for: 10 ms of a 2 Hz gait is 7
+ * degrees of phase, and every slew limit times 10 ms is a step the legs take smoothly. */
+#define CONTROL_MAX_TICK_PERIODS 10
+/* The furthest the leg controller carries a drive's measured angle forward by its velocity (the
+ * sample's age: its SYNC period and the bus; older samples are the drive-lost failsafe's). */
+#define LEG_PREDICT_MAX_US 20000
+
 struct control {
 	const struct db_robot *robot;
 	const struct control_config *cfg;
@@ -57,6 +64,15 @@ struct control {
 	struct db_mav mav;
 	uint64_t period_us;
 	uint64_t now_us;       /* of the tick being run */
+	/* The time this tick stands for (s): now - the last tick's now, from one period up to
+	 * CONTROL_MAX_TICK_PERIODS periods.  A tick that comes late (the loop missed periods) moves
+	 * the gait and the legs on by the time that really passed, not by one period: a loaded CPU
+	 * must not slow the flippers down (at two thirds of its frequency the swim gait cannot dive
+	 * the robot).  Longer stalls lose the rest: the overrun failsafe's business. */
+	double tick_dt_s;
+	uint64_t last_tick_us;
+	uint64_t last_autopilot_us;
+	bool ticked;           /* last_tick_us / last_autopilot_us hold a time */
 
 	enum control_mode mode;
 	uint64_t mode_since_us;
@@ -123,7 +139,9 @@ struct control {
 	/* job scheduling: period of each job in ticks; timing of each (ns, from the real clock) */
 	uint32_t job_period[16];
 	uint32_t job_countdown[16];     /* ticks until each job runs next */
-	double autopilot_dt_s;          /* the autopilot's period (it runs at cfg->autopilot_hz) */
+	double autopilot_dt_s;          /* the autopilot's nominal period (cfg->autopilot_hz); it is
+	                                   stepped by the time since its last run, up to
+	                                   CONTROL_MAX_TICK_PERIODS of these */
 	struct loopstats job_stats[16];
 	unsigned stats_cursor;          /* the next DIVEBUDDY_LOOP_STATS entry to send */
 	struct rt_loop *loop;           /* the real-time loop (main sets it; NULL in tests) */

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "hil_devices.h"
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <fcntl.h>
@@ -25,6 +27,9 @@
 #include "ssd1306_emu.h"
 #include "../hal/linux/depth_ms5837.h"
 #include "../hal/linux/display_ssd1306.h"
+#include "physics.h"
+#include "sensors.h"
+#include "truth_log.h"
 
 namespace db::sim {
 
@@ -114,6 +119,42 @@ int hil_emulate(const HilEmulation &o)
 				can_socketcan_close(&can[k]);
 			return 1;
 		}
+	// The physics, with a scenario: the robot where the scenario starts it, the simulated
+	// sensors, the truth log.
+	std::unique_ptr<Physics> phys;
+	std::unique_ptr<Sensors> sensors;
+	struct FileCloser {
+		void operator()(FILE *f) const { std::fclose(f); }
+	};
+	std::unique_ptr<FILE, FileCloser> truth_file;
+	uint64_t truth_period_us = 0, phys_us = 0, max_lag_us = 0;
+	uint32_t last_sync[CANOPEN_MAX_NODES] = {};
+	uint64_t sync_phys_us[CANOPEN_MAX_NODES] = {};
+	constexpr uint64_t kTickUs = 1000;
+	constexpr unsigned kMaxStepsPerPass = 20;
+	if (o.scenario) {
+		const Scenario &sc = *o.scenario;
+		if (!sc.faults.empty()) {
+			std::fprintf(stderr, "divebuddy-sim: %s: [faults] are played by the lockstep simulator; the "
+					     "hardware emulation scripts its faults on the buses (--drive-faults)\n",
+				     sc.path.c_str());
+			return 2;
+		}
+		phys.reset(new Physics(*o.robot, sc.world));
+		double q[4];
+		scenario_start_quat(sc, q);
+		phys->reset_pose(sc.start_pos_m, q);
+		sensors.reset(new Sensors(*o.robot, sc.world, *o.sensor_config, (uint64_t)sc.seed));
+		sensors->update(0, *phys);
+		std::string path = o.run_dir + "/truth.csv";
+		truth_file.reset(std::fopen(path.c_str(), "w"));
+		if (!truth_file) {
+			std::fprintf(stderr, "divebuddy-sim: %s: %s\n", path.c_str(), std::strerror(errno));
+			return 1;
+		}
+		truth_log_header(truth_file.get());
+		truth_period_us = (uint64_t)std::llround(1e6 / sc.truth_rate_hz);
+	}
 	std::vector<std::unique_ptr<Cia402Drive>> drives;
 	for (unsigned i = 0; i < n_drives; i++) {
 		Cia402Drive::Params p;
@@ -122,6 +163,16 @@ int hil_emulate(const HilEmulation &o)
 		p.gear_ratio = mc.gear_ratio;
 		p.encoder_counts_per_rev = mc.encoder_counts_per_rev;
 		p.direction = mc.direction[i];
+		if (phys) // the leg as the physics has it at this SYNC; its setpoint is read each step
+			p.physics = [&phys, i](const DriveSetpoint &, uint64_t) {
+				LegState l = phys->leg(i);
+				LegPhysical out;
+				out.angle_rad = l.angle_rad;
+				out.velocity_rad_s = l.velocity_rad_s;
+				out.current_a = l.current_a;
+				out.temperature_c = l.temperature_c;
+				return out;
+			};
 		drives.emplace_back(new Cia402Drive(&can[i].port, p));
 	}
 	// The serial and I2C devices.
@@ -130,7 +181,7 @@ int hil_emulate(const HilEmulation &o)
 	Ms5837Emulator depth;
 	Ssd1306Emulator oled;
 	I2cHost i2c;
-	MipImuTruth truth; // level, at rest: the defaults
+	MipImuTruth imu_truth; // level, at rest: the defaults
 	depth.set(101325.0 + 997.0 * 9.80665 * o.depth_m, 18.0);
 	if (!o.device_dir.empty()) {
 		std::string e;
@@ -147,6 +198,7 @@ int hil_emulate(const HilEmulation &o)
 		}
 	}
 	std::string console_line;
+	int rc = 0;
 	std::mt19937 rng(7);
 	uint64_t next_noise_us = 0;
 	std::signal(SIGINT, on_signal);
@@ -198,7 +250,62 @@ int hil_emulate(const HilEmulation &o)
 			}
 		for (auto &d : drives)
 			d->process(now);
-		if (imu) {
+		if (phys) {
+			// The legs as their drives command them, then the physics up to now: at most
+			// kMaxStepsPerPass steps a pass, so that the buses stay served; a machine too slow
+			// for real time runs the physics slower than the wall clock, and the summary says by
+			// how much (max lag).
+			// Each drive's position loop between SYNCs, as a CSP drive's interpolator does: the
+			// setpoint of the last SYNC carried on by the velocity offset for at most one
+			// interpolation period (0x60C2).  Held as a step instead, the servo fights the
+			// feed-forward and the flippers lose a third of their stroke.
+			for (unsigned i = 0; i < drives.size() && i < DB_LEGS; i++)
+				if (drives[i]->counters().syncs != last_sync[i]) { // a SYNC came: on the physics' clock, now
+					last_sync[i] = drives[i]->counters().syncs;
+					sync_phys_us[i] = phys_us;
+				}
+			LegCommand legs[DB_LEGS];
+			for (unsigned steps = 0; phys_us + kTickUs <= now && steps < kMaxStepsPerPass; steps++) {
+				for (unsigned i = 0; i < drives.size() && i < DB_LEGS; i++) {
+					const DriveSetpoint sp = drives[i]->setpoint();
+					uint32_t units = 0, index = uint8_t(-3); // 0x60C2: units x 10^index s
+					drives[i]->read_object(0x60C2, 1, units);
+					drives[i]->read_object(0x60C2, 2, index);
+					const double interp_s = units * std::pow(10.0, (int8_t)index);
+					const double ahead_s = std::min((double)(phys_us - sync_phys_us[i]) * 1e-6, interp_s);
+					legs[i].enabled = sp.enabled;
+					legs[i].angle_rad = sp.angle_rad + (sp.enabled ? sp.velocity_ff_rad_s * ahead_s : 0);
+					legs[i].velocity_ff_rad_s = sp.velocity_ff_rad_s;
+					legs[i].torque_limit_n_m = sp.torque_limit_n_m;
+				}
+				phys->set_supply_voltage(sensors->battery_voltage());
+				phys->step(kTickUs * 1e-6, legs);
+				phys_us += kTickUs;
+				sensors->update(phys_us, *phys);
+				if (phys_us % truth_period_us == 0)
+					truth_log_row(truth_file.get(), phys_us, *phys, *sensors);
+				if (!quiet && phys_us % 1000000 == 0) {
+					BodyState b = phys->body();
+					std::printf("[sim]     %7.2f s  depth %5.2f m  x %6.2f m  y %6.2f m  speed %4.2f m/s  "
+						    "lag %.0f ms\n", phys_us * 1e-6, -b.pos_m[2], b.pos_m[0], b.pos_m[1],
+						    std::hypot(b.vel_m_s[0], b.vel_m_s[1]), (now - phys_us) * 1e-3);
+				}
+			}
+			max_lag_us = std::max(max_lag_us, now - phys_us);
+			if (imu && sensors->imu_ready()) {
+				const hal_imu_sample &m = sensors->imu();
+				for (int k = 0; k < 4; k++)
+					imu_truth.q_ned_frd[k] = m.q_ned_frd[k];
+				for (int k = 0; k < 3; k++) {
+					imu_truth.gyro_rad_s[k] = m.gyro_rad_s[k];
+					imu_truth.accel_m_s2[k] = m.accel_m_s2[k];
+				}
+			}
+			if (sensors->depth_ready())
+				depth.set(sensors->depth().pressure_pa, sensors->depth().temperature_c);
+			if (imu)
+				imu->poll(now, imu_truth);
+		} else if (imu) {
 			// A live sensor's noise (the control stack takes bit-identical readings for a hung
 			// sensor): gyro 1 mrad/s, accelerometer 0.01 m/s^2, pressure 20 Pa (the MS5837
 			// resolves 10 Pa at OSR 4096), drawn anew at each of their samples.
@@ -206,12 +313,12 @@ int hil_emulate(const HilEmulation &o)
 				next_noise_us = now + 10000;
 				std::normal_distribution<double> n(0.0, 1.0);
 				for (int k = 0; k < 3; k++) {
-					truth.gyro_rad_s[k] = 1e-3 * n(rng);
-					truth.accel_m_s2[k] = (k == 2 ? -9.80665 : 0.0) + 0.01 * n(rng);
+					imu_truth.gyro_rad_s[k] = 1e-3 * n(rng);
+					imu_truth.accel_m_s2[k] = (k == 2 ? -9.80665 : 0.0) + 0.01 * n(rng);
 				}
 				depth.set(101325.0 + 997.0 * 9.80665 * o.depth_m + 20.0 * n(rng), 18.0);
 			}
-			imu->poll(now, truth);
+			imu->poll(now, imu_truth);
 		}
 		// The operator console: what the control stack writes, a line at a time.
 		char buf[256];
@@ -220,13 +327,23 @@ int hil_emulate(const HilEmulation &o)
 			for (ssize_t k = 0; k < r; k++) {
 				if (buf[k] == '\n' || buf[k] == '\r') {
 					if (!console_line.empty())
-						std::printf("[control] %s\n", console_line.c_str());
+						std::printf("[control] %7.2f s  %s\n", now * 1e-6, console_line.c_str());
 					console_line.clear();
 				} else if (console_line.size() < 200) {
 					console_line += buf[k];
 				}
 			}
 		std::fflush(stdout);
+	}
+	if (phys) {
+		BodyState b = phys->body();
+		std::printf("divebuddy-sim: physics %.3f s simulated in %.3f s, max lag %.0f ms, final depth %.2f m, "
+			    "truth log %s/truth.csv\n", phys_us * 1e-6, now * 1e-6, max_lag_us * 1e-3, -b.pos_m[2],
+			    o.run_dir.c_str());
+		if (std::fflush(truth_file.get()) || std::ferror(truth_file.get())) {
+			std::fprintf(stderr, "divebuddy-sim: %s/truth.csv: write failed\n", o.run_dir.c_str());
+			rc = 1;
+		}
 	}
 	if (imu) {
 		uint8_t fb[HAL_DISPLAY_FB_BYTES];
@@ -244,7 +361,7 @@ int hil_emulate(const HilEmulation &o)
 	drives.clear();
 	for (unsigned i = 0; i < n_drives; i++)
 		can_socketcan_close(&can[i]);
-	return 0;
+	return rc;
 }
 
 } // namespace db::sim

@@ -35,6 +35,7 @@
 #include "scenario.h"
 #include "sensor_config.h"
 #include "sensors.h"
+#include "truth_log.h"
 
 extern char **environ;
 
@@ -86,14 +87,17 @@ void usage(FILE *f)
 		"  -t, --truth-log FILE     ground-truth CSV (default RUN_DIR/truth.csv)\n"
 		"      --seed N             override the scenario's seed\n"
 		"  -q, --quiet              no per-second status lines\n"
-		"      --emulate-drives IF  play only the six CiA 402 leg drives on CAN interface IF (HIL:\n"
-		"                           vcan0), ideal followers, for --for S seconds (0: until a signal)\n"
+		"      --emulate-drives IF  play the six CiA 402 leg drives on CAN interface IF (HIL: vcan0)\n"
+		"                           for --for S seconds (0: until a signal); with --scenario the\n"
+		"                           scenario's physics in real time behind every emulated device\n"
+		"                           (truth.csv in RUN_DIR), without it ideal followers\n"
 		"      --drive-faults LIST  with --emulate-*: 'T KIND [LEG],...': heartbeat_stop | fault |\n"
 		"                           silent LEG (0..5), or imu_garbage | imu_stall | imu_resume\n"
 		"      --emulate-devices D  play the IMU and the console on ptys D/imu and D/console, the\n"
 		"                           MS5837 and SSD1306 behind D/i2c.sock (hardware.ini: bus =\n"
-		"                           sim:D/i2c.sock), a level robot at rest; the console's lines\n"
-		"                           are printed as [control] LINE, the OLED saved to D/oled.png\n"
+		"                           sim:D/i2c.sock), without --scenario a level robot at rest; the\n"
+		"                           console's lines are printed as [control] T LINE, the OLED\n"
+		"                           saved to D/oled.png\n"
 		"  -h, --help               this text\n"
 		"\n"
 		"Scenario file (INI; docs/simulator.md has every key):\n"
@@ -247,7 +251,7 @@ int parse_args(int argc, char **argv, Options &o)
 		return 2;
 	}
 	if (!o.emulate_drives.empty() || !o.emulate_devices.empty())
-		return 0; /* the hardware alone: no scenario (main runs it) */
+		return 0; /* the hardware: a scenario is optional (main runs it) */
 	if (o.scenario.empty()) {
 		std::fprintf(stderr, "divebuddy-sim: --scenario FILE is required\n");
 		usage(stderr);
@@ -369,17 +373,6 @@ struct Judge {
 	}
 };
 
-// body -> world quaternion from roll, pitch, yaw (rad; z-y-x).
-void quat_from_rpy(double r, double p, double y, double q[4])
-{
-	double cr = std::cos(r / 2), sr = std::sin(r / 2), cp = std::cos(p / 2), sp = std::sin(p / 2);
-	double cy = std::cos(y / 2), sy = std::sin(y / 2);
-	q[0] = cr * cp * cy + sr * sp * sy;
-	q[1] = sr * cp * cy - cr * sp * sy;
-	q[2] = cr * sp * cy + sr * cp * sy;
-	q[3] = cr * cp * sy - sr * sp * cy;
-}
-
 // The time of camera frame k (k = 0, 1, ...), on the 1 ms tick grid.
 uint64_t frame_time_us(uint64_t k, double fps)
 {
@@ -413,15 +406,15 @@ int main(int argc, char **argv)
 	Options o;
 	if (int rc = parse_args(argc, argv, o))
 		return rc;
-	if (!o.emulate_drives.empty() || !o.emulate_devices.empty()) {
-		HilEmulation h;
-		h.can_iface = o.emulate_drives;
-		h.device_dir = o.emulate_devices;
-		h.seconds = o.for_s;
-		h.drive_faults = o.drive_faults;
-		h.quiet = o.quiet;
+	const bool hil = !o.emulate_drives.empty() || !o.emulate_devices.empty();
+	HilEmulation h; // the hardware (HIL), when asked for
+	h.can_iface = o.emulate_drives;
+	h.device_dir = o.emulate_devices;
+	h.seconds = o.for_s;
+	h.drive_faults = o.drive_faults;
+	h.quiet = o.quiet;
+	if (hil && o.scenario.empty()) // the hardware alone, a robot at rest
 		return hil_emulate(h);
-	}
 	Scenario sc;
 	std::string err;
 	if (!scenario_load(o.scenario, sc, err)) {
@@ -440,6 +433,17 @@ int main(int argc, char **argv)
 	if (!sensor_config_load(sc.sensors, robot, scfg, err)) {
 		std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());
 		return 2;
+	}
+	if (hil) { // the hardware with the scenario's physics behind it
+		if (!mkdir_p(o.run_dir)) {
+			std::fprintf(stderr, "divebuddy-sim: --run-dir %s: %s\n", o.run_dir.c_str(), std::strerror(errno));
+			return 2;
+		}
+		h.scenario = &sc;
+		h.robot = &robot;
+		h.sensor_config = &scfg;
+		h.run_dir = o.run_dir;
+		return hil_emulate(h);
 	}
 	bool want_vision = !o.no_vision && !sc.mission.empty();
 	if (o.launch && want_vision && access(sc.mission.c_str(), R_OK)) {
@@ -517,8 +521,7 @@ int main(int argc, char **argv)
 	const World &world = sc.world;
 	Physics phys(robot, world);
 	double q0[4];
-	quat_from_rpy(sc.start_rpy_deg[0] * M_PI / 180, sc.start_rpy_deg[1] * M_PI / 180,
-		      sc.start_rpy_deg[2] * M_PI / 180, q0);
+	scenario_start_quat(sc, q0);
 	phys.reset_pose(sc.start_pos_m, q0);
 	Sensors sensors(robot, world, scfg, (uint64_t)sc.seed);
 	FaultSchedule faults(sc.faults);
@@ -618,12 +621,7 @@ int main(int argc, char **argv)
 		reap(vision_pid, 2);
 		return 1;
 	}
-	std::fprintf(truth, "t_s,x_m,y_m,z_m,qw,qx,qy,qz,vx_m_s,vy_m_s,vz_m_s");
-	for (unsigned i = 0; i < DB_LEGS; i++)
-		std::fprintf(truth, ",leg_%s_rad", db_leg_name(i));
-	for (unsigned i = 0; i < DB_LEGS; i++)
-		std::fprintf(truth, ",current_%s_a,temp_%s_c", db_leg_name(i), db_leg_name(i));
-	std::fprintf(truth, ",battery_v,submerged,hull_pressure_pa,hull_temp_c\n");
+	truth_log_header(truth);
 	const uint64_t truth_period_us = (uint64_t)std::llround(1e6 / sc.truth_rate_hz);
 	auto event = [&](uint64_t t_us, const std::string &what) {
 		std::fprintf(events, "%.3f %s\n", t_us * 1e-6, what.c_str());
@@ -779,20 +777,8 @@ int main(int argc, char **argv)
 		    -b.pos_m[2] <= sc.expect.surface_depth_m)
 			surfaced_after_fault_s = t_us * 1e-6;
 
-		if (t_us % truth_period_us == 0) {
-			std::fprintf(truth, "%.3f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g",
-				     t_us * 1e-6, b.pos_m[0], b.pos_m[1], b.pos_m[2], b.quat_wxyz[0], b.quat_wxyz[1],
-				     b.quat_wxyz[2], b.quat_wxyz[3], b.vel_m_s[0], b.vel_m_s[1], b.vel_m_s[2]);
-			for (unsigned i = 0; i < DB_LEGS; i++)
-				std::fprintf(truth, ",%.17g", phys.leg(i).angle_rad);
-			for (unsigned i = 0; i < DB_LEGS; i++) {
-				LegState l = phys.leg(i);
-				std::fprintf(truth, ",%.17g,%.17g", l.current_a, l.temperature_c);
-			}
-			std::fprintf(truth, ",%.17g,%.17g,%.17g,%.17g\n", sensors.battery_voltage(),
-				     phys.forces().submerged_fraction, sensors.hull_air().pressure_pa(),
-				     sensors.hull_air().temperature_c());
-		}
+		if (t_us % truth_period_us == 0)
+			truth_log_row(truth, t_us, phys, sensors);
 		if (!o.quiet && t_us % 1000000 == 0) {
 			double fwd[3] = {1, 0, 0}, up[3] = {0, 0, 1}, f[3], u[3];
 			rotate(b.quat_wxyz, fwd, f);

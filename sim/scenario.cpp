@@ -500,4 +500,16 @@ bool scenario_load(const std::string &path, Scenario &out, std::string &err)
 	return true;
 }
 
+void scenario_start_quat(const Scenario &sc, double q[4])
+{
+	const double d = M_PI / 360; // half angles
+	double cr = std::cos(sc.start_rpy_deg[0] * d), sr = std::sin(sc.start_rpy_deg[0] * d);
+	double cp = std::cos(sc.start_rpy_deg[1] * d), sp = std::sin(sc.start_rpy_deg[1] * d);
+	double cy = std::cos(sc.start_rpy_deg[2] * d), sy = std::sin(sc.start_rpy_deg[2] * d);
+	q[0] = cr * cp * cy + sr * sp * sy;
+	q[1] = sr * cp * cy - cr * sp * sy;
+	q[2] = cr * sp * cy + sr * cp * sy;
+	q[3] = cr * cp * sy - sr * sp * cy;
+}
+
 } // namespace db::sim

@@ -65,6 +65,9 @@ struct Scenario {
 	Expect expect;
 };
 
+// The start attitude (roll, pitch, yaw in degrees, z-y-x) as a body -> world quaternion (w x y z).
+void scenario_start_quat(const Scenario &sc, double q[4]);
+
 // Load and validate; on error returns false with err = "file:line: [section] key: ...".
 bool scenario_load(const std::string &path, Scenario &out, std::string &err);
 

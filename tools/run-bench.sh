@@ -57,15 +57,31 @@ PY
 rtf sim.rtf_physics config/scenarios/first-dive.ini
 rtf sim.rtf_camera config/scenarios/pool-diver.ini
 
-# CAN bus load from candump's timestamps while six emulated drives are enabled and held on
-# vcan0, in the HIL environment (QEMU here; test/hil/canopen_boot.sh): hil.can_bus_load as
-# measured (goal <= 0.70) and per SYNC cycle at the configured 250 Hz.
-if tools/hil/run --build "$build" test/hil/canopen_boot.sh > "$tmp/hil.log" 2>&1; then
-  read -r sync_hz load load_250 < "$build/hil/artefacts/canopen_boot.load"
-  printf '{"name": "hil.can_bus_load", "value": %s, "unit": "of 1 Mbit/s", "sync_hz": %s}\n' "$load" "$sync_hz" >> "$results"
-  printf '{"name": "hil.can_bus_load_per_cycle", "value": %s, "unit": "of 1 Mbit/s at 250 Hz SYNC"}\n' "$load_250" >> "$results"
+# The scripted dive through HIL (test/hil/hil_dive.sh, in QEMU here): the CAN bus load from
+# candump's timestamps during the dive, hil.can_bus_load as measured (goal <= 0.70) and per SYNC
+# cycle at the configured 250 Hz (under emulation the master's SYNC comes slower than 250 Hz, so
+# the measured figure reads low); hil.dive_depth_error_m, the RMS depth difference between that
+# dive and the sim-backend (lockstep) dive of the same scenario.  canopen_boot's load, the six
+# drives enabled and held at rest, for comparison.
+if tools/hil/run --build "$build" test/hil/canopen_boot.sh test/hil/hil_dive.sh > "$tmp/hil.log" 2>&1 ||
+  [[ -s $build/hil/artefacts/hil_dive.compare ]]; then
+  art=$build/hil/artefacts
+  if [[ -s $art/hil_dive.load ]]; then
+    read -r sync_hz load load_250 < "$art/hil_dive.load"
+    printf '{"name": "hil.can_bus_load", "value": %s, "unit": "of 1 Mbit/s", "sync_hz": %s, "during": "hil_dive"}\n' "$load" "$sync_hz" >> "$results"
+    printf '{"name": "hil.can_bus_load_per_cycle", "value": %s, "unit": "of 1 Mbit/s at 250 Hz SYNC", "during": "hil_dive"}\n' "$load_250" >> "$results"
+  fi
+  if [[ -s $art/canopen_boot.load ]]; then
+    read -r sync_hz load load_250 < "$art/canopen_boot.load"
+    printf '{"name": "hil.can_bus_load_at_rest_per_cycle", "value": %s, "unit": "of 1 Mbit/s at 250 Hz SYNC", "sync_hz": %s}\n' "$load_250" "$sync_hz" >> "$results"
+  fi
+  if [[ -s $art/hil_dive.compare ]]; then
+    read -r rms max secs _ _ _ _ < "$art/hil_dive.compare"
+    printf '{"name": "hil.dive_depth_error_m", "value": %s, "unit": "m RMS", "max_m": %s, "over_s": %s}\n' "$rms" "$max" "$secs" >> "$results"
+  fi
+  grep -q 'FAILED' "$tmp/hil.log" && { echo "bench: a HIL test failed (figures from what it measured):"; grep 'FAIL\|TIMEOUT' "$tmp/hil.log" | head; }
 else
-  echo "bench: hil canopen_boot failed (no hil.can_bus_load):"; tail -20 "$tmp/hil.log"
+  echo "bench: the HIL run failed (no hil.* figures):"; tail -20 "$tmp/hil.log"
 fi
 
 # The control loop in real time against cyclictest in the same run, with and without a MAVLink

@@ -490,6 +490,8 @@ static void on_tpdo1(struct canopen_master *m, struct canopen_node *n, const str
 	n->state = st;
 	n->current_permille = cur;
 	n->tpdo1_us = t_us;
+	/* Sampled at the last SYNC (TPDO1 is synchronous); before the first, on receipt. */
+	n->sample_us = m->sync_us && m->sync_us <= t_us ? m->sync_us : t_us;
 	n->tpdo1_count++;
 	n->have_sample = true;
 	n->pdo_lost = false;
@@ -768,10 +770,12 @@ static void send_rpdo2(struct canopen_master *m, struct canopen_node *n)
 	}
 }
 
-static void send_sync(struct canopen_master *m)
+static void send_sync(struct canopen_master *m, uint64_t now_us)
 {
-	if (tx(m, CANOPEN_COB_SYNC, 0, NULL) == 0)
+	if (tx(m, CANOPEN_COB_SYNC, 0, NULL) == 0) {
 		m->stats.sync_sent++;
+		m->sync_us = now_us;
+	}
 	for (unsigned i = 0; i < m->cfg.n_nodes; i++) {
 		struct canopen_node *n = &m->node[i];
 		if (n->phase != CANOPEN_PHASE_READY || !n->have_sample)
@@ -901,7 +905,7 @@ void canopen_master_process(struct canopen_master *m, uint64_t now_us)
 			send_rpdo2(m, n);
 	}
 	if (now_us >= m->next_sync_us) {
-		send_sync(m);
+		send_sync(m, now_us);
 		m->next_sync_us += m->cfg.sync_period_us;
 		if (m->next_sync_us <= now_us) /* late by more than a period: do not burst */
 			m->next_sync_us = now_us + m->cfg.sync_period_us;
@@ -1009,7 +1013,7 @@ int canopen_master_get(const struct canopen_master *m, unsigned i, struct canope
 	st->velocity_rad_s = (double)n->vel_counts_s * m->cfg.direction[i] / m->counts_per_rad;
 	st->current_a = n->current_permille * 1e-3 * (n->rated_current_ma * 1e-3) * m->cfg.direction[i];
 	st->temperature_c = n->temperature_dc * 0.1;
-	st->timestamp_us = n->tpdo1_us;
+	st->timestamp_us = n->sample_us;
 	st->emcy_code = n->emcy_code;
 	st->emcy_count = n->emcy_count;
 	return 0;

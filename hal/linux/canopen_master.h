@@ -207,6 +207,8 @@ struct canopen_node {
 	int32_t vel_counts_s;
 	int16_t current_permille, temperature_dc;
 	uint64_t tpdo1_us;         /* loop time of the last TPDO1 (supervision) */
+	uint64_t sample_us;        /* when the drive sampled it: the SYNC it answers (a synchronous
+	                              TPDO), in loop time: the state's timestamp */
 	bool pdo_lost;
 	/* process data out (RPDO1, RPDO2) */
 	enum canopen_target target;
@@ -245,6 +247,7 @@ struct canopen_master {
 	double counts_per_rad; /* at the leg */
 	bool started;
 	uint64_t next_sync_us, last_state_poll_us;
+	uint64_t sync_us;          /* loop time of the last SYNC sent (0: none yet) */
 	enum db_can_state bus;
 	uint64_t bus_off_since_us;
 	bool restart_tried;
@@ -257,7 +260,7 @@ struct canopen_drive_state {
 	bool fault;            /* drive fault, lost heartbeat / PDOs, bus-off: latched until enable */
 	enum cia402_state state;
 	double angle_rad, velocity_rad_s, current_a, temperature_c;
-	uint64_t timestamp_us; /* when TPDO1 came (receive time on the port) */
+	uint64_t timestamp_us; /* when the drive sampled it: the SYNC its TPDO1 answers (loop time) */
 	uint16_t emcy_code;
 	uint32_t emcy_count;
 };

@@ -11,11 +11,13 @@
 hil_need candump awk
 sim=$HIL_BUILD/bin/divebuddy-sim drives=$HIL_BUILD/bin/divebuddy-drives
 [ -x "$sim" ] && [ -x "$drives" ] || hil_fail "divebuddy-sim or divebuddy-drives not built in $HIL_BUILD/bin"
-log=$HIL_ARTEFACTS/canopen_boot.candump.log
+tmp=$(mktemp -d /tmp/hil-canopen.XXXXXX) || hil_fail "mktemp"
+log=$tmp/candump.log
 pids=
-trap 'kill $pids 2> /dev/null' EXIT
+trap 'kill $pids 2> /dev/null; rm -rf "$tmp"' EXIT
 
-# A large receive buffer: under emulation candump falls behind bursts (-d reports any drop).
+# A large receive buffer and a log in memory (the artefacts share is 9p, slow under emulation):
+# a candump that falls behind drops frames (-d reports each drop) and the load reads low.
 candump -L -d -r 8388608 vcan0 > "$log" 2> "$HIL_ARTEFACTS/canopen_boot.candump.err" &
 dumppid=$!
 pids="$pids $dumppid"
@@ -44,7 +46,8 @@ grep -q '^divebuddy-drives: all enabled and held$' "$HIL_ARTEFACTS/canopen_boot.
 # and candump can finish writing what it has (hil_candump_stop).
 kill "$simpid" 2> /dev/null; wait "$simpid" 2> /dev/null
 hil_candump_stop "$dumppid" "$log"
-! grep -q DROPPED "$log" || hil_fail "candump dropped frames: $(grep DROPPED "$log" | head -3)"
+cp "$log" "$HIL_ARTEFACTS/canopen_boot.candump.log"
+! grep -q DROPCOUNT "$log" || hil_fail "candump dropped frames: $(grep DROPCOUNT "$log" | tail -1)"
 # Each node boots twice: at power-on and after the master's NMT reset communication.
 bootups=$(grep -c ' vcan0 70[B-F]#00$\| vcan0 710#00$' "$log")
 hil_expect_eq "boot-up messages (0x70B..0x710, data 00: power-on and after the NMT reset)" 12 "$bootups"
@@ -60,21 +63,9 @@ for node in 11 12 13 14 15 16; do # COB-IDs: NMT start 000#01nn, boot-up and hea
   grep -q " vcan0 $(printf '%03X' $((0x700 + node)))#00\$" "$log" || hil_fail "no boot-up from node $node"
 done
 # The SYNC (0x080) rate and the bus load once the drives are configured, from candump's
-# timestamps: every frame between the first SYNC after the last SDO frame (0x580/0x600 + id: the
-# configuration is over) and the last SYNC, at its worst-case length on a 1 Mbit/s bus,
-# 47 + 8n + floor((33 + 8n) / 4) bits with stuffing (docs/hardware.md).  This is the figure
-# hil.can_bus_load (goal <= 0.70).
-awk '
-  { t[NR] = substr($1, 2, length($1) - 2) + 0; split($3, f, "#"); n = length(f[2]) / 2
-    b[NR] = 47 + 8 * n + int((33 + 8 * n) / 4); sync[NR] = f[1] == "080"
-    if (f[1] ~ /^(58|59|60|61)/) last_sdo = t[NR] }
-  END { for (i = 1; i <= NR; i++) if (sync[i] && t[i] > last_sdo) { if (s0 == "") s0 = t[i]; s1 = t[i]; ns++ }
-        if (ns < 10) exit 1
-        for (i = 1; i <= NR; i++) if (t[i] >= s0 && t[i] < s1) bits += b[i]
-        # The load as measured, and per SYNC cycle at the configured 250 Hz (under emulation the
-        # master cannot keep 1 kHz, so its SYNC comes slower and the raw load reads low).
-        printf "%.1f %.4f %.4f\n", (ns - 1) / (s1 - s0), bits / (s1 - s0) / 1e6, bits / (ns - 1) * 250 / 1e6 }' \
-  "$log" > "$HIL_ARTEFACTS/canopen_boot.load" ||
+# timestamps (tools/hil/can_load.awk: each frame at its worst-case length with stuffing).  This
+# is the figure hil.can_bus_load at rest; test/hil/hil_dive.sh measures it during a dive.
+awk -f tools/hil/can_load.awk "$log" > "$HIL_ARTEFACTS/canopen_boot.load" ||
   hil_fail "candump logged fewer than 10 SYNCs after the configuration ($(wc -l < "$log") frames in all)"
 read -r sync_hz load load_250 < "$HIL_ARTEFACTS/canopen_boot.load"
 # The rates are the benchmark's business (hil.can_bus_load); here: a SYNC stream, and per cycle

@@ -4,6 +4,7 @@
 // lockstep, as `make sim` does but as fast as possible, and the ground truth is checked here.
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <gtest/gtest.h>
 #include <sstream>
 
@@ -89,6 +90,29 @@ TEST(FirstDive, SettlesAtTwoMetresFasterThanRealTimeAndIsBitIdentical)
 	Dive d3 = run_dive(c, 8);
 	ASSERT_EQ(d3.r.status, 0) << d3.r.out << d3.r.err;
 	EXPECT_FALSE(d1.truth == d3.truth) << "a different seed gave the same trajectory";
+}
+
+// The legs' state as the CANopen drives deliver it: sampled at each 250 Hz SYNC and some
+// milliseconds old when the leg controller uses it (under emulation in the HIL suite, 8 ms and
+// more).  The leg controller carries each sample forward by its age; held against the stale
+// angle the flippers lost a third of their stroke and this robot never left the surface.
+TEST(FirstDive, DivesWithTheLegStateAsTheCanDrivesDeliverIt)
+{
+	dbtest::TempDir d;
+	{
+		std::ofstream s(d.file("sensors.ini"));
+		s << "[encoder]\nrate_hz = 250\nlatency_ms = 8\n";
+		std::ofstream sc(d.file("late-encoder.ini"));
+		sc << dbtest::slurp("config/scenarios/first-dive.ini") << "\n[sensors]\nfile = " << d.file("sensors.ini") << "\n";
+	}
+	dbtest::Result r = dbtest::run({dbtest::bin("divebuddy-sim"), "--launch", "--scenario", d.file("late-encoder.ini"),
+					"--quiet", "--run-dir", d.path});
+	EXPECT_EQ(r.status, 0) << "the first dive with 8 ms old leg states:\n" << r.out << r.err;
+	auto rows = parse_truth(dbtest::slurp(d.file("truth.csv")));
+	double max_depth = 0;
+	for (const auto &row : rows)
+		max_depth = std::fmax(max_depth, -row.z_m);
+	EXPECT_NEAR(max_depth, 2.0, 0.3);
 }
 
 } // namespace

@@ -272,6 +272,8 @@ TEST(Canopen, CspSetpointsReachTheDrivesAndPositionsComeBack)
 		EXPECT_NEAR(st.velocity_rad_s, 0.5, 1.0 / cpr);
 		EXPECT_NEAR(st.temperature_c, 25.0, 0.05);
 		EXPECT_GT(st.timestamp_us, r.now - 2 * r.cfg.sync_period_us);
+		EXPECT_EQ(st.timestamp_us, r.master.sync_us) << "leg " << i << ": stamped with the SYNC it answers";
+		EXPECT_EQ(st.timestamp_us % r.cfg.sync_period_us, 0u) << "the SYNCs of this rig fall on whole periods";
 	}
 	// on the wire: counts = angle * cpr * direction + offset
 	uint32_t raw = 0;

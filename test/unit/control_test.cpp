@@ -104,7 +104,7 @@ protected:
 			}
 			ASSERT_EQ(hal_clock_sleep_until(&board_.clock, t_), 0);
 			control_tick(&c_, t_);
-			t_ += c_.period_us;
+			t_ += step_us_ ? step_us_ : c_.period_us;
 			drain();
 		}
 	}
@@ -292,6 +292,7 @@ protected:
 	db_mav vision_{};
 	db_mav *monitor_ = nullptr;
 	uint64_t t_ = 0;
+	uint64_t step_us_ = 0; // run()'s time between ticks; 0: one period (a loop that keeps time)
 	unsigned tick_ = 0;
 	double depth_pa_ = 0;
 	bool live_imu_ = true, live_depth_ = true, live_hull_ = true; // false: the sample stops changing
@@ -500,6 +501,38 @@ TEST_F(Control, ImuSampleTakenOncePerSequenceNumber)
 	run(1);
 	EXPECT_NEAR(c_.roll_rad, 0.3, 1e-9) << "seq 8 is a new sample";
 	EXPECT_TRUE(c_.imu_ok);
+}
+
+TEST_F(Control, LateTicksMoveTheGaitByTheTimeThatPassed)
+{
+	// A loop that misses every other period (an overloaded CPU, as under emulation) must swim at
+	// the gait's frequency in real time, not at half of it; one long stall makes up for at most
+	// CONTROL_MAX_TICK_PERIODS periods.
+	arm_at(0.0);
+	depth_target(2.0f);
+	run_s(2.0); // SWIM, the oscillator at its frequency
+	ASSERT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	auto advance = [&](int ticks, uint64_t step_us) {
+		double before = c_.gait.phase_rad;
+		t_ += step_us - c_.period_us; // every tick of these comes step_us after the one before
+		step_us_ = step_us;
+		run(ticks);
+		step_us_ = 0;
+		t_ -= step_us - c_.period_us; // and the next one on time
+		return std::remainder(c_.gait.phase_rad - before, 2 * M_PI) + (c_.gait.phase_rad < before ? 2 * M_PI : 0);
+	};
+	const double f = c_.gait.frequency_hz;
+	ASSERT_GT(f, 1.0);
+	const double on_time = advance(100, 1000); // 100 ms in 100 ticks
+	EXPECT_NEAR(on_time, 2 * M_PI * f * 0.1, 1e-6);
+	const double late = advance(50, 2000);     // 100 ms in 50 ticks
+	EXPECT_NEAR(late, on_time, 1e-3) << "half the ticks, the same 100 ms of gait";
+	EXPECT_NEAR(c_.tick_dt_s, 2e-3, 1e-12);
+	const double stall = advance(1, 50000);    // one tick after a 50 ms stall
+	EXPECT_NEAR(stall, 2 * M_PI * f * CONTROL_MAX_TICK_PERIODS * 1e-3, 1e-3);
+	EXPECT_NEAR(c_.tick_dt_s, CONTROL_MAX_TICK_PERIODS * 1e-3, 1e-12);
+	run(1);
+	EXPECT_EQ(c_.tick_dt_s, 1e-3) << "on time again: one period, bit for bit";
 }
 
 TEST_F(Control, ManualControlSurgeTimesOut)

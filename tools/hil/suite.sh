@@ -64,12 +64,12 @@ if ! setup_vcan > "$HIL_RESULTS/setup.log" 2>&1; then
 fi
 
 # ---- the tests' environment ------------------------------------------------------------------
-export HIL_MODE HIL_BUILD HIL_ARTEFACTS HIL_VCAN
+export HIL_MODE HIL_BUILD HIL_ARTEFACTS HIL_VCAN HIL_HOST
 export HIL_BIN="$HIL_BUILD/hil-bin"
 export DIVEBUDDY_ROOT="$HIL_REPO"
 export DIVEBUDDY_BIN="$HIL_BUILD_ABS/bin"
 {
-  for v in HIL_MODE HIL_BUILD HIL_ARTEFACTS HIL_VCAN HIL_BIN DIVEBUDDY_ROOT DIVEBUDDY_BIN; do
+  for v in HIL_MODE HIL_BUILD HIL_ARTEFACTS HIL_VCAN HIL_HOST HIL_BIN DIVEBUDDY_ROOT DIVEBUDDY_BIN; do
     eval "val=\$$v"
     printf "export %s='%s'\n" "$v" "$val"
   done
@@ -83,8 +83,11 @@ for t in $HIL_TESTS; do
   log=$HIL_RESULTS/$name.log
   echo "hil: RUN     $name"
   t0=$(now_cs)
+  # A test that needs longer says so in a "# hil-timeout: SECONDS" line (the larger one counts).
+  tmo=$(sed -n 's/^# hil-timeout: *\([0-9][0-9]*\).*/\1/p' "$t" | head -n 1)
+  [ -n "$tmo" ] && [ "$tmo" -gt "$HIL_TEST_TIMEOUT" ] || tmo=$HIL_TEST_TIMEOUT
   # coreutils timeout: its own process group, so a test's leftover children die with it too.
-  HIL_TEST=$name timeout -k 5 "$HIL_TEST_TIMEOUT" sh "$t" > "$log" 2>&1 < /dev/null
+  HIL_TEST=$name timeout -k 5 "$tmo" sh "$t" > "$log" 2>&1 < /dev/null
   rc=$?
   dur=$(fmt_cs $(($(now_cs) - t0)))
   case $rc in
