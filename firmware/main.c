@@ -398,6 +398,9 @@ int main(int argc, char **argv)
 				"%llu overrun alarm(s)\n",
 			w.mean_ns / 1e3, w.p99_ns / 1e3, w.max_ns / 1e3,
 			(unsigned long long)loop.overrun.trips);
+		char bus[320];
+		if (hal_board_report(&board, bus, sizeof bus))
+			fprintf(stderr, "divebuddy-control: %s\n", bus);
 		struct hal_udp_stats u;
 		if (hal_udp_link_stats(&board.link, &u) == 0)
 			fprintf(stderr, "divebuddy-control: udp port %u: rx %llu datagrams, %llu dropped "

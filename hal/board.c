@@ -116,6 +116,15 @@ int hal_board_open(const struct hal_board_config *cfg, struct hal_board *b, char
 	return -EINVAL;
 }
 
+bool hal_board_report(const struct hal_board *b, char *buf, size_t len)
+{
+	if (!b->report || !len)
+		return false;
+	buf[0] = '\0';
+	b->report(b, buf, len);
+	return buf[0] != '\0';
+}
+
 void hal_board_close(struct hal_board *b)
 {
 	if (b->close)

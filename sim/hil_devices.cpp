@@ -77,6 +77,11 @@ bool make_pty(const std::string &link, int &master, std::string &err)
 }
 } // namespace
 
+// A burst of bad frames from one drive: short enough (at 250 Hz SYNC a drive sends about 500
+// frames a second) that the master's PDO and heartbeat supervision need not trip, so what is
+// tested is that each is rejected and counted while the loop goes on.
+constexpr unsigned kCorruptFrames = 6, kGarbageFrames = 64;
+
 int hil_emulate(const HilEmulation &o)
 {
 	const std::string &iface = o.can_iface, &faults = o.drive_faults;
@@ -88,17 +93,20 @@ int hil_emulate(const HilEmulation &o)
 		std::istringstream is(item);
 		ScriptedFault f;
 		bool drive_kind = false;
+		std::string extra;
 		if (is >> f.t_s >> f.kind) {
-			drive_kind = f.kind == "heartbeat_stop" || f.kind == "fault" || f.kind == "silent";
+			drive_kind = f.kind == "heartbeat_stop" || f.kind == "fault" || f.kind == "silent" ||
+				     f.kind == "corrupt" || f.kind == "out_of_range" || f.kind == "garbage";
 			if (drive_kind && !(is >> f.leg))
 				f.leg = CANOPEN_MAX_NODES; /* refused below */
 		}
-		bool ok = !is.fail() && ((drive_kind && f.leg < CANOPEN_MAX_NODES) || f.kind == "imu_garbage" ||
-					 f.kind == "imu_stall" || f.kind == "imu_resume");
+		bool ok = !is.fail() && !(is >> extra) && f.t_s >= 0 &&
+			  ((drive_kind && f.leg < CANOPEN_MAX_NODES) || f.kind == "imu_garbage" || f.kind == "imu_stall" ||
+			   f.kind == "imu_resume");
 		if (!ok) {
 			std::fprintf(stderr, "divebuddy-sim: --drive-faults '%s': expected 'T KIND [LEG]' items: KIND "
-					     "heartbeat_stop | fault | silent with LEG 0..5, or imu_garbage | imu_stall | "
-					     "imu_resume\n", item.c_str());
+					     "heartbeat_stop | fault | silent | corrupt | out_of_range | garbage with LEG "
+					     "0..5, or imu_garbage | imu_stall | imu_resume\n", item.c_str());
 			return 2;
 		}
 		script.push_back(f);
@@ -237,12 +245,19 @@ int hil_emulate(const HilEmulation &o)
 					if (!quiet)
 						std::printf("divebuddy-sim: %.3f s: %s\n", now * 1e-6, f.kind.c_str());
 				} else if (f.leg < drives.size()) {
+					Cia402Drive &d = *drives[f.leg];
 					if (f.kind == "heartbeat_stop")
-						drives[f.leg]->set_heartbeat_stopped(true);
+						d.set_heartbeat_stopped(true);
 					else if (f.kind == "silent")
-						drives[f.leg]->set_silent(true);
+						d.set_silent(true);
+					else if (f.kind == "corrupt") // a wrong length or a flipped bit in each
+						d.corrupt_next_frames(kCorruptFrames);
+					else if (f.kind == "out_of_range") // impossible speed, current, temperature
+						d.out_of_range_next_tpdos(kCorruptFrames);
+					else if (f.kind == "garbage") // random identifiers, lengths and data
+						d.send_garbage(kGarbageFrames, 1000 + f.leg);
 					else
-						drives[f.leg]->inject_fault(0x2310); // continuous over-current
+						d.inject_fault(0x2310); // continuous over-current
 					if (!quiet)
 						std::printf("divebuddy-sim: %.3f s: drive %u %s\n", now * 1e-6, f.leg, f.kind.c_str());
 				}

@@ -34,7 +34,10 @@ struct HilEmulation {
 	                         // symlinked), i2c.sock (the MS5837 depth sensor and the SSD1306 OLED,
 	                         // for hal/linux/i2c_sock.h); the OLED's last frame goes to oled.png
 	double seconds = 0;      // 0: until SIGINT/SIGTERM
-	std::string drive_faults; // "T KIND [LEG],...": heartbeat_stop | fault | silent LEG, or
+	std::string drive_faults; // "T KIND [LEG],...": heartbeat_stop | fault | silent LEG, corrupt
+	                          // LEG (its next 6 frames with a wrong length or a flipped bit),
+	                          // out_of_range LEG (its next 6 TPDOs with impossible speed, current,
+	                          // temperature), garbage LEG (64 random frames from its socket), or
 	                          // imu_garbage (4 KB of noise on the line) | imu_stall | imu_resume
 	double depth_m = 0;      // without a scenario: what the depth sensor reads (fresh water)
 	// The physics (all three, or none): the scenario's world, start and seed, the robot, the

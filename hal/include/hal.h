@@ -6,6 +6,9 @@
 #ifndef HAL_H
 #define HAL_H
 
+#include <stdbool.h>
+#include <stddef.h>
+
 #include "hal_clock.h"
 #include "hal_console.h"
 #include "hal_depth.h"
@@ -35,6 +38,8 @@ struct hal_board {
 	struct hal_hull hull;
 	struct hal_link link;
 	void (*close)(struct hal_board *b);
+	/* One line of the backend's bus statistics for a run's summary (NULL: it keeps none). */
+	void (*report)(const struct hal_board *b, char *buf, size_t len);
 	void *priv;
 };
 
@@ -54,6 +59,8 @@ struct hal_board_config {
  */
 int hal_board_open(const struct hal_board_config *cfg, struct hal_board *b, char *err);
 void hal_board_close(struct hal_board *b);
+/* The backend's bus statistics as one line into buf (len bytes); false when it keeps none. */
+bool hal_board_report(const struct hal_board *b, char *buf, size_t len);
 
 #ifdef __cplusplus
 }

@@ -127,6 +127,23 @@ static void linux_board_close(struct hal_board *b)
 	b->priv = NULL;
 }
 
+/* The CANopen master's counters: what came in, what was refused and why, the bus's state changes
+ * and the drives' supervision (bus-level faults in the HIL suite are asserted on this line). */
+static void linux_board_report(const struct hal_board *b, char *buf, size_t len)
+{
+	const struct linux_board *lb = b->priv;
+	if (!lb || !lb->can_open)
+		return;
+	const struct canopen_master_stats *s = &lb->master.stats;
+	snprintf(buf, len,
+		 "can %s: rx %u frames, tx %u (%u failed); rejected: %u bad length, %u out of range, %u bad "
+		 "statusword, %u unknown id; %u error frames, %u bus-off, %u error-passive, %u restarts; %u "
+		 "heartbeat losses, %u PDO timeouts, %u EMCY",
+		 lb->can.ifname, s->rx_frames, s->tx_frames, s->tx_errors, s->rx_bad_length, s->rx_out_of_range,
+		 s->bad_statusword, s->rx_unknown_id, s->rx_error_frames, s->bus_off_events, s->error_passive_events,
+		 s->bus_restarts, s->heartbeat_losses, s->pdo_timeouts, s->emcy);
+}
+
 /* "hardware [section] where: the backend's message" */
 static int fail(char *err, const char *section, const char *where, const char *what, int rc)
 {
@@ -257,6 +274,7 @@ int hal_linux_open_udp(const struct hal_board_config *cfg, const struct hal_udp_
 		.hull = {&absent_hull_ops, NULL},
 		.link = {&udp_link_ops, &lb->link},
 		.close = linux_board_close,
+		.report = linux_board_report,
 		.priv = lb,
 	};
 	if (hw->can.enabled)

@@ -83,6 +83,10 @@ TEST(Cli, UnknownFlagsAndBadValuesExitTwoWithUsage)
 		{{bin("divebuddy-cmd"), "--key", "/nonexistent", "wait", "-1"}, "wait '-1'"},
 		{{bin("divebuddy-cmd"), "--key", "/nonexistent", "fly"}, "bad step 'fly'"},
 		{{bin("divebuddy-sim"), "--emulate-drives", "vcan0", "--drive-faults", "1 melt 2"}, "--drive-faults"},
+		{{bin("divebuddy-sim"), "--emulate-drives", "vcan0", "--drive-faults", "1 corrupt"}, "--drive-faults '1 corrupt'"},
+		{{bin("divebuddy-sim"), "--emulate-drives", "vcan0", "--drive-faults", "1 garbage 2 3"}, "--drive-faults '1 garbage 2 3'"},
+		{{bin("divebuddy-sim"), "--emulate-drives", "vcan0", "--drive-faults", "-1 fault 2"}, "--drive-faults '-1 fault 2'"},
+		{{bin("divebuddy-sim"), "--scenario", "config/scenarios/fault-leak.ini", "--emulate-devices", "/tmp"}, "[faults] are played"},
 		{{bin("divebuddy-sim"), "--emulate-drives", "vcan0", "--for", "-3"}, "--for"},
 	};
 	for (const auto &c : cases)
