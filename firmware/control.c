@@ -774,6 +774,40 @@ static void job_depth_telemetry(struct control *c, uint64_t now_us)
 	send_msg(c, &msg);
 }
 
+/* The surface GPS: its fix as GPS_RAW_INT, and on the console when it is gained or lost (under
+ * water there is none: radio does not cross water).  A board without a GPS (-ENODEV) says nothing. */
+static void job_gps(struct control *c, uint64_t now_us)
+{
+	struct hal_gps_fix f;
+	int rc = hal_gps_read(&c->hal->gps, &f);
+	if (rc == -ENODEV)
+		return;
+	const bool fix = rc == 0 && f.fix != HAL_GPS_NO_FIX && isfinite(f.lat_deg) && isfinite(f.lon_deg) &&
+			 fabs(f.lat_deg) <= 90 && fabs(f.lon_deg) <= 180;
+	const int state = rc ? 1 : fix ? 3 : 2; /* receiver lost, fix, no fix (0: not heard yet) */
+	if (state != c->gps_state) {
+		char text[64];
+		if (state == 3)
+			snprintf(text, sizeof text, "gps: %s fix %.5f %.5f", f.fix == HAL_GPS_FIX_3D ? "3D" : "2D",
+				 f.lat_deg, f.lon_deg);
+		else
+			snprintf(text, sizeof text, "gps: %s", state == 1 ? "receiver lost" : "no fix");
+		if (c->gps_state || state == 3) /* the first "no fix" at boot is no news */
+			statustext(c, state == 1 ? MAV_SEVERITY_WARNING : MAV_SEVERITY_INFO, text);
+		c->gps_state = state;
+	}
+	mavlink_message_t msg;
+	uint8_t type = rc ? GPS_FIX_TYPE_NO_GPS : !fix ? GPS_FIX_TYPE_NO_FIX :
+		       f.fix == HAL_GPS_FIX_3D ? GPS_FIX_TYPE_3D_FIX : GPS_FIX_TYPE_2D_FIX;
+	double hdop = fix && isfinite(f.hdop) ? clamp(f.hdop * 100, 0, 65534) : UINT16_MAX;
+	mavlink_msg_gps_raw_int_pack_status(c->mav.sysid, c->mav.compid, db_mav_tx(&c->mav), &msg, now_us, type,
+					    fix ? (int32_t)llround(f.lat_deg * 1e7) : 0,
+					    fix ? (int32_t)llround(f.lon_deg * 1e7) : 0,
+					    fix && isfinite(f.alt_m) ? (int32_t)llround(clamp(f.alt_m, -1e6, 1e6) * 1000) : 0,
+					    (uint16_t)hdop, UINT16_MAX, UINT16_MAX, UINT16_MAX, UINT8_MAX, 0, 0, 0, 0, 0, 0);
+	send_msg(c, &msg);
+}
+
 /* The job table: every periodic job, in execution order, with its rate (a [telemetry] key of
  * the configuration, or every tick). */
 #define EVERY_TICK SIZE_MAX
@@ -830,6 +864,7 @@ static const struct control_job {
 	{"attitude", job_attitude, offsetof(struct control_config, attitude_hz), 20000},
 	{"depth", job_depth_telemetry, offsetof(struct control_config, depth_hz), 30000},
 	{"loop_stats", job_loop_stats, offsetof(struct control_config, loop_stats_hz), 20000},
+	{"gps", job_gps, offsetof(struct control_config, gps_hz), 20000},
 	{"blackbox", job_blackbox, offsetof(struct control_config, blackbox_hz), 5000},
 };
 #define N_JOBS (sizeof jobs / sizeof jobs[0])

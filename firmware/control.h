@@ -87,6 +87,7 @@ struct control {
 	double roll_rad, pitch_rad, yaw_rad; /* NED, from the IMU quaternion */
 	double depth_m, depth_rate_m_s;
 	bool depth_valid, depth_ok;
+	int gps_state;         /* job_gps: 0 not heard, 1 receiver lost, 2 no fix, 3 fix */
 	uint64_t depth_ok_us;
 	uint32_t depth_seq;
 	uint64_t depth_time_us, depth_seq_us;

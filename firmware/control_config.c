@@ -96,6 +96,7 @@ static const struct db_config_key keys[] = {
 	{"blackbox", "path", DB_CONFIG_STRING, OFF(blackbox_path), SZ(blackbox_path), 0, 0, "",
 	 "folder (a file per run, named by its start time) or file; empty = no black box"},
 	D("telemetry", "loop_stats_hz", loop_stats_hz, 0.5, 100, "14", "DIVEBUDDY_LOOP_STATS entries per s, one job each"),
+	D("telemetry", "gps_hz", gps_hz, 0.2, 10, "1", "GPS fixes read and sent (GPS_RAW_INT) per s"),
 };
 
 int control_config_load(const char *path, struct control_config *cfg, char *err)

@@ -46,6 +46,7 @@ struct control_config {
 	double heartbeat_hz, attitude_hz, depth_hz;
 	double display_hz;           /* OLED redraws at most this often */
 	double loop_stats_hz;        /* DIVEBUDDY_LOOP_STATS entries per second (one job each) */
+	double gps_hz;               /* GPS fixes read and sent (GPS_RAW_INT) per second */
 	double blackbox_hz;          /* black-box telemetry snapshots per second */
 	char blackbox_path[256];     /* folder or file of the black box; "" = none */
 };

@@ -22,6 +22,7 @@
 #include "cia402_drive.h"
 #include "i2c_host.h"
 #include "mip_imu.h"
+#include "nmea_gps.h"
 #include "ms5837_emu.h"
 #include "oled_png.h"
 #include "ssd1306_emu.h"
@@ -102,11 +103,12 @@ int hil_emulate(const HilEmulation &o)
 		}
 		bool ok = !is.fail() && !(is >> extra) && f.t_s >= 0 &&
 			  ((drive_kind && f.leg < CANOPEN_MAX_NODES) || f.kind == "imu_garbage" || f.kind == "imu_stall" ||
-			   f.kind == "imu_resume");
+			   f.kind == "imu_resume" || f.kind == "gps_lost" || f.kind == "gps_resume");
 		if (!ok) {
 			std::fprintf(stderr, "divebuddy-sim: --drive-faults '%s': expected 'T KIND [LEG]' items: KIND "
 					     "heartbeat_stop | fault | silent | corrupt | out_of_range | garbage with LEG "
-					     "0..5, or imu_garbage | imu_stall | imu_resume\n", item.c_str());
+					     "0..5, or imu_garbage | imu_stall | imu_resume | gps_lost | gps_resume\n",
+				     item.c_str());
 			return 2;
 		}
 		script.push_back(f);
@@ -184,8 +186,10 @@ int hil_emulate(const HilEmulation &o)
 		drives.emplace_back(new Cia402Drive(&can[i].port, p));
 	}
 	// The serial and I2C devices.
-	int imu_fd = -1, console_fd = -1;
+	int imu_fd = -1, console_fd = -1, gps_fd = -1;
 	std::unique_ptr<MipImuEmulator> imu;
+	std::unique_ptr<NmeaGpsEmulator> gps;
+	NmeaGpsTruth gps_truth; // at the surface in Montreal; with a scenario, the simulated GPS's
 	Ms5837Emulator depth;
 	Ssd1306Emulator oled;
 	I2cHost i2c;
@@ -193,11 +197,13 @@ int hil_emulate(const HilEmulation &o)
 	depth.set(101325.0 + 997.0 * 9.80665 * o.depth_m, 18.0);
 	if (!o.device_dir.empty()) {
 		std::string e;
-		if (!make_pty(o.device_dir + "/imu", imu_fd, e) || !make_pty(o.device_dir + "/console", console_fd, e)) {
+		if (!make_pty(o.device_dir + "/imu", imu_fd, e) || !make_pty(o.device_dir + "/console", console_fd, e) ||
+		    !make_pty(o.device_dir + "/gps", gps_fd, e)) {
 			std::fprintf(stderr, "divebuddy-sim: %s\n", e.c_str());
 			return 1;
 		}
 		imu.reset(new MipImuEmulator(imu_fd));
+		gps.reset(new NmeaGpsEmulator(gps_fd));
 		i2c.attach(MS5837_ADDR, depth.bus());
 		i2c.attach(SSD1306_ADDR, oled.bus());
 		if (!i2c.start(o.device_dir + "/i2c.sock", e)) {
@@ -218,7 +224,8 @@ int hil_emulate(const HilEmulation &o)
 		std::printf("divebuddy-sim: %zu CiA 402 drives on %s (node ids %u..%u)\n", drives.size(), iface.c_str(),
 			    mc.node_id[0], mc.node_id[mc.n_nodes - 1]);
 	if (!quiet && imu)
-		std::printf("divebuddy-sim: devices in %s: imu, console (ptys), i2c.sock (MS5837 0x76, SSD1306 0x3c)\n",
+		std::printf("divebuddy-sim: devices in %s: imu, console, gps (NMEA) (ptys), i2c.sock (MS5837 0x76, "
+			    "SSD1306 0x3c)\n",
 			    o.device_dir.c_str());
 	std::fflush(stdout);
 	timespec next;
@@ -235,7 +242,13 @@ int hil_emulate(const HilEmulation &o)
 		for (auto &f : script)
 			if (!f.done && now >= (uint64_t)(f.t_s * 1e6)) {
 				f.done = true;
-				if (f.kind.compare(0, 4, "imu_") == 0) {
+				if (f.kind.compare(0, 4, "gps_") == 0) {
+					if (!gps)
+						continue;
+					gps->set_silent(f.kind == "gps_lost"); // the receiver stops talking to gpsd
+					if (!quiet)
+						std::printf("divebuddy-sim: %.3f s: %s\n", now * 1e-6, f.kind.c_str());
+				} else if (f.kind.compare(0, 4, "imu_") == 0) {
 					if (!imu)
 						continue; // no IMU emulated (--emulate-devices not given)
 					if (f.kind == "imu_garbage")
@@ -318,6 +331,14 @@ int hil_emulate(const HilEmulation &o)
 			}
 			if (sensors->depth_ready())
 				depth.set(sensors->depth().pressure_pa, sensors->depth().temperature_c);
+			const hal_gps_fix &g = sensors->gps(); // a fix only with the antenna out of the water
+			gps_truth.sky = g.fix != HAL_GPS_NO_FIX;
+			if (gps_truth.sky) {
+				gps_truth.lat_deg = g.lat_deg;
+				gps_truth.lon_deg = g.lon_deg;
+				gps_truth.alt_m = g.alt_m;
+				gps_truth.hdop = g.hdop;
+			}
 			if (imu)
 				imu->poll(now, imu_truth);
 		} else if (imu) {
@@ -335,6 +356,8 @@ int hil_emulate(const HilEmulation &o)
 			}
 			imu->poll(now, imu_truth);
 		}
+		if (gps)
+			gps->poll(now, gps_truth);
 		// The operator console: what the control stack writes, a line at a time.
 		char buf[256];
 		ssize_t r;
@@ -366,12 +389,13 @@ int hil_emulate(const HilEmulation &o)
 		std::string e;
 		if (!oled_save_png(fb, o.device_dir + "/oled.png", e))
 			std::fprintf(stderr, "divebuddy-sim: %s\n", e.c_str());
-		std::printf("divebuddy-sim: imu packets %llu, oled data bytes %llu, i2c transactions %llu\n",
-			    (unsigned long long)imu->stats().packets_sent, (unsigned long long)oled.data_bytes(),
-			    (unsigned long long)i2c.transactions());
+		std::printf("divebuddy-sim: imu packets %llu, gps sentences %llu, oled data bytes %llu, i2c transactions "
+			    "%llu\n", (unsigned long long)imu->stats().packets_sent, (unsigned long long)gps->sentences(),
+			    (unsigned long long)oled.data_bytes(), (unsigned long long)i2c.transactions());
 		i2c.stop();
 		close(imu_fd);
 		close(console_fd);
+		close(gps_fd);
 	}
 	drives.clear();
 	for (unsigned i = 0; i < n_drives; i++)

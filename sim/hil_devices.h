@@ -4,7 +4,8 @@
 // (HIL): the six leg drives on a real CAN interface (vcan0 in the HIL suite, or a USB adapter on
 // a bench), one CiA 402 drive emulator per leg (sim/cia402_drive.h) on its own SocketCAN socket,
 // node ids and gearing as the control stack's CANopen master expects, each an ideal follower of
-// its setpoint; the MIP IMU (sim/mip_imu.h) and the operator console on ptys; the MS5837 and
+// its setpoint; the MIP IMU (sim/mip_imu.h), the NMEA GPS (sim/nmea_gps.h, for gpsd) and the
+// operator console on ptys; the MS5837 and
 // the SSD1306 behind the I2C host socket (sim/i2c_host.h).
 //
 // Two kinds of robot behind them:
@@ -30,8 +31,8 @@ namespace db::sim {
 
 struct HilEmulation {
 	std::string can_iface;   // the six drives on this CAN interface ("" none)
-	std::string device_dir;  // the serial and I2C devices here ("" none): imu and console (ptys,
-	                         // symlinked), i2c.sock (the MS5837 depth sensor and the SSD1306 OLED,
+	std::string device_dir;  // the serial and I2C devices here ("" none): imu, console and gps
+	                         // (ptys, symlinked), i2c.sock (the MS5837 depth sensor and the SSD1306 OLED,
 	                         // for hal/linux/i2c_sock.h); the OLED's last frame goes to oled.png
 	double seconds = 0;      // 0: until SIGINT/SIGTERM
 	std::string drive_faults; // "T KIND [LEG],...": heartbeat_stop | fault | silent LEG, corrupt
@@ -39,6 +40,7 @@ struct HilEmulation {
 	                          // out_of_range LEG (its next 6 TPDOs with impossible speed, current,
 	                          // temperature), garbage LEG (64 random frames from its socket), or
 	                          // imu_garbage (4 KB of noise on the line) | imu_stall | imu_resume
+	                          // | gps_lost (the receiver falls silent) | gps_resume
 	double depth_m = 0;      // without a scenario: what the depth sensor reads (fresh water)
 	// The physics (all three, or none): the scenario's world, start and seed, the robot, the
 	// simulated sensors' configuration.  The scenario's [faults] are refused: HIL scripts its

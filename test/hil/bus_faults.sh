@@ -16,14 +16,7 @@
 # bus_faults.candump.log, error frames included).
 . tools/hil/testlib.sh
 hil_need candump cansend awk chrt
-bin=$HIL_BUILD/bin
-for p in divebuddy-sim divebuddy-control divebuddy-keygen divebuddy-cmd; do
-  [ -x "$bin/$p" ] || hil_fail "$p not built in $bin"
-done
-dir=$(mktemp -d /tmp/hil-bus.XXXXXX) || hil_fail "mktemp"
-pids=
-trap 'kill $pids 2> /dev/null; rm -rf "$dir"' EXIT
-a=$HIL_ARTEFACTS/bus_faults
+hil_setup divebuddy-sim divebuddy-control divebuddy-keygen divebuddy-cmd
 hil_board_config "$dir" || hil_fail "cannot write the configuration"
 
 log=$dir/candump.log

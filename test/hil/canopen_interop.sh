@@ -26,9 +26,12 @@ export PYTHONDONTWRITEBYTECODE=1 # the repository is read-only in the guest; nat
 # python-can's periodic frames (heartbeat, SYNC, RPDO) go through the kernel's broadcast manager;
 # nothing in the guest would load it on demand.
 modprobe -q can-bcm 2> /dev/null
+tmp=$(mktemp -d /tmp/hil-interop.XXXXXX) || hil_fail "mktemp"
 pids=
-trap 'kill $pids 2> /dev/null' EXIT
-candump_start() { # candump_start LOG: a candump of vcan0 into LOG, listening; its pid in $dumppid
+trap 'kill $pids 2> /dev/null; rm -rf "$tmp"' EXIT
+# candump_start LOG: a candump of vcan0 into LOG (in memory: the artefacts share is 9p, slow under
+# emulation, and a candump blocked writing drops frames), listening; its pid in $dumppid
+candump_start() {
   candump -L -d -r 8388608 vcan0 > "$1" 2> "$1.err" &
   dumppid=$!
   pids="$pids $dumppid"
@@ -41,7 +44,7 @@ slow= scale=1
 [ "$HIL_MODE" = qemu ] && slow="--heartbeat-timeout-ms 1000 --pdo-timeout-ms 1000" scale=10
 
 # ---- A. divebuddy's master, canopen's drive -------------------------------------------------
-log=$art.a.candump.log
+log=$tmp/a.candump.log
 candump_start "$log"
 "$py" test/hil/py/cia402_node.py --can vcan0 --node 11 --for 100 --json "$art.node.json" > "$art.node.log" 2>&1 &
 nodepid=$!
@@ -93,7 +96,8 @@ for b in bad:
 sys.exit(1 if bad else 0)
 EOF
 hil_candump_stop "$dumppid" "$log"
-! grep -q DROPPED "$log" || hil_fail "candump dropped frames: $(grep DROPPED "$log" | head -3)"
+cp "$log" "$art.a.candump.log"
+! grep -q DROPCOUNT "$log" || hil_fail "candump dropped frames: $(grep DROPCOUNT "$log" | tail -1)"
 hil_expect_eq "boot-ups of node 11 (power-on, after NMT reset communication)" 2 "$(grep -c ' vcan0 70B#00$' "$log")"
 has '000#8200$' "$log" || hil_fail "no NMT reset communication (000#8200) from divebuddy-drives"
 has '000#010B$' "$log" || hil_fail "no NMT start of node 11"
@@ -107,7 +111,7 @@ syncs=$(grep -c ' vcan0 080#$' "$log")
 echo "A: divebuddy-drives brought up the canopen drive: Operation Enabled, held; $syncs SYNCs"
 
 # ---- B. canopen's master, divebuddy's drive -------------------------------------------------
-log=$art.b.candump.log
+log=$tmp/b.candump.log
 candump_start "$log"
 "$sim" --emulate-drives vcan0 --for 100 > "$art.sim.log" 2>&1 &
 simpid=$!
@@ -121,7 +125,8 @@ grep -q '^master402: ok: ' "$art.master.log" || hil_fail "master402 exited 0 wit
 kill "$simpid" 2> /dev/null
 wait "$simpid" 2> /dev/null
 hil_candump_stop "$dumppid" "$log"
-! grep -q DROPPED "$log" || hil_fail "candump dropped frames: $(grep DROPPED "$log" | head -3)"
+cp "$log" "$art.b.candump.log"
+! grep -q DROPCOUNT "$log" || hil_fail "candump dropped frames: $(grep DROPCOUNT "$log" | tail -1)"
 has '000#820B$' "$log" || hil_fail "no NMT reset communication to node 11 (000#820B) from canopen"
 hil_expect_eq "boot-ups of node 11 (power-on, after NMT reset communication)" 2 "$(grep -c ' vcan0 70B#00$' "$log")"
 for w in 1000 1018 1008 6502; do # SDO upload requests (0x40) of the identity and the drive modes

@@ -17,14 +17,7 @@
 # hil-timeout: 240
 . tools/hil/testlib.sh
 hil_need candump awk chrt
-bin=$HIL_BUILD/bin
-for p in divebuddy-sim divebuddy-control divebuddy-vision divebuddy-keygen; do
-  [ -x "$bin/$p" ] || hil_fail "$p not built in $bin"
-done
-dir=$(mktemp -d /tmp/hil-dive.XXXXXX) || hil_fail "mktemp"
-pids=
-trap 'kill $pids 2> /dev/null; rm -rf "$dir"' EXIT
-a=$HIL_ARTEFACTS/hil_dive
+hil_setup divebuddy-sim divebuddy-control divebuddy-vision divebuddy-keygen
 scenario=config/scenarios/first-dive.ini mission=config/missions/first-dive.mission
 
 hil_board_config "$dir" || hil_fail "cannot write the configuration"

@@ -12,13 +12,7 @@
 # an EMCY it stops that leg and surfaces on the other five.
 . tools/hil/testlib.sh
 hil_need candump awk
-bin=$HIL_BUILD/bin
-for p in divebuddy-sim divebuddy-control divebuddy-keygen; do
-  [ -x "$bin/$p" ] || hil_fail "$p not built in $bin"
-done
-dir=$(mktemp -d /tmp/hil-board.XXXXXX) || hil_fail "mktemp"
-pids=
-trap 'kill $pids 2> /dev/null; rm -rf "$dir"' EXIT
+hil_setup divebuddy-sim divebuddy-control divebuddy-keygen
 
 hil_board_config "$dir" || hil_fail "cannot write the configuration"
 cp "$dir/hardware.ini" "$HIL_ARTEFACTS/linux_board.hardware.ini"

@@ -6,13 +6,7 @@
 # that leg stopped, surface on five), then the IMU stalls (the IMU failsafe: surface without
 # attitude hold).  Each is answered on the serial console and over MAVLink.
 . tools/hil/testlib.sh
-bin=$HIL_BUILD/bin
-for p in divebuddy-sim divebuddy-control divebuddy-keygen divebuddy-cmd; do
-  [ -x "$bin/$p" ] || hil_fail "$p not built in $bin"
-done
-dir=$(mktemp -d /tmp/hil-faults.XXXXXX) || hil_fail "mktemp"
-pids=
-trap 'kill $pids 2> /dev/null; rm -rf "$dir"' EXIT
+hil_setup divebuddy-sim divebuddy-control divebuddy-keygen divebuddy-cmd
 hil_board_config "$dir" || hil_fail "cannot write the configuration"
 cp "$dir/hardware.ini" "$HIL_ARTEFACTS/linux_board_faults.hardware.ini"
 

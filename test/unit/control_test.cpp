@@ -535,6 +535,53 @@ TEST_F(Control, LateTicksMoveTheGaitByTheTimeThatPassed)
 	EXPECT_EQ(c_.tick_dt_s, 1e-3) << "on time again: one period, bit for bit";
 }
 
+TEST_F(Control, GpsFixGoesOutAndItsGainAndLossAreSaid)
+{
+	imu_ready();
+	depth_ready(0.0);
+	fake_->gps_rc = -ENODEV; // no GPS fitted: nothing said, nothing sent
+	run_s(2.0);
+	EXPECT_TRUE(of(MAVLINK_MSG_ID_GPS_RAW_INT).empty());
+	EXPECT_EQ(console_lines_with("gps:"), 0) << console();
+
+	fake_->gps_rc = 0;
+	fake_->gps = hal_gps_fix{HAL_GPS_FIX_3D, 45.5048, -73.5772, 0.2, 0.9, 0};
+	out_.clear();
+	run_s(2.0);
+	auto fixes = of(MAVLINK_MSG_ID_GPS_RAW_INT);
+	ASSERT_GE(fixes.size(), 1u);
+	ASSERT_LE(fixes.size(), 3u) << "gps_hz 1";
+	mavlink_gps_raw_int_t g;
+	mavlink_msg_gps_raw_int_decode(&fixes.back(), &g);
+	EXPECT_EQ(g.fix_type, GPS_FIX_TYPE_3D_FIX);
+	EXPECT_EQ(g.lat, 455048000);
+	EXPECT_EQ(g.lon, -735772000);
+	EXPECT_EQ(g.alt, 200);
+	EXPECT_EQ(g.eph, 90);
+	EXPECT_EQ(console_lines_with("gps: 3D fix 45.50480 -73.57720"), 1) << console();
+
+	fake_->gps.fix = HAL_GPS_NO_FIX; // dived
+	out_.clear();
+	run_s(2.0);
+	mavlink_msg_gps_raw_int_decode(&of(MAVLINK_MSG_ID_GPS_RAW_INT).back(), &g);
+	EXPECT_EQ(g.fix_type, GPS_FIX_TYPE_NO_FIX);
+	EXPECT_EQ(g.lat, 0);
+	EXPECT_EQ(console_lines_with("gps: no fix"), 1) << console();
+
+	fake_->gps_rc = -EIO; // gpsd or the receiver gone
+	out_.clear();
+	run_s(2.0);
+	mavlink_msg_gps_raw_int_decode(&of(MAVLINK_MSG_ID_GPS_RAW_INT).back(), &g);
+	EXPECT_EQ(g.fix_type, GPS_FIX_TYPE_NO_GPS);
+	EXPECT_EQ(console_lines_with("gps: receiver lost"), 1) << console();
+
+	fake_->gps = hal_gps_fix{HAL_GPS_FIX_2D, 95.0, 0, 0, 1, 0}; // an impossible latitude is no fix
+	fake_->gps_rc = 0;
+	run_s(2.0);
+	EXPECT_EQ(console_lines_with("gps: no fix"), 2) << console();
+	EXPECT_EQ(console_lines_with("fix 95"), 0) << console();
+}
+
 TEST_F(Control, ManualControlSurgeTimesOut)
 {
 	arm_at(1.0);

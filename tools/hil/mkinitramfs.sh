@@ -160,8 +160,9 @@ done
 depmod -b "$root" "$kver"
 
 install -m 0755 "$here/guest-init" "$root/init"
-echo "root:x:0:0:root:/root:/bin/sh" > "$root/etc/passwd"
-printf 'root:x:0:\ntty:x:5:\n' > "$root/etc/group"
+# nobody: gpsd drops its root privileges to it once it has opened the receiver
+printf 'root:x:0:0:root:/root:/bin/sh\nnobody:x:65534:65534:nobody:/nonexistent:/bin/false\n' > "$root/etc/passwd"
+printf 'root:x:0:\ntty:x:5:\ndialout:x:20:\nnogroup:x:65534:\n' > "$root/etc/group"
 echo "divebuddy-hil" > "$root/etc/hostname"
 
 (cd "$root" && find . -print0 | LC_ALL=C sort -z | cpio --null -o -H newc --quiet) > "$image.tmp"

@@ -9,6 +9,21 @@
 #   HIL_TEST       this test's name
 #   DIVEBUDDY_ROOT, DIVEBUDDY_BIN   as for the unit and system tests
 
+# hil_setup PROGRAM...: the usual start of a test that runs the repository's programs.  Fails
+# unless each is built; sets bin ($HIL_BUILD/bin), dir (a fresh folder in /tmp, removed at exit),
+# pids (add each background process: killed at exit) and a ($HIL_ARTEFACTS/$HIL_TEST, the prefix
+# of this test's artefacts).
+hil_setup() {
+  bin=$HIL_BUILD/bin
+  for p in "$@"; do
+    [ -x "$bin/$p" ] || hil_fail "$p not built in $bin"
+  done
+  dir=$(mktemp -d "/tmp/hil-$HIL_TEST.XXXXXX") || hil_fail "mktemp"
+  pids=
+  trap 'kill $pids 2> /dev/null; rm -rf "$dir"' EXIT
+  a=$HIL_ARTEFACTS/$HIL_TEST
+}
+
 hil_fail() { # hil_fail MESSAGE...: report and end the test as failed
   echo "FAIL: $*" >&2
   exit 1
@@ -71,8 +86,9 @@ hil_candump_stop() {
 # hil_board_config DIR: the control stack's configuration for a linux-board run against the
 # simulator's devices in DIR (divebuddy-sim --emulate-drives vcan0 --emulate-devices DIR):
 # DIR/hardware.ini (config/hardware.ini with the drives on vcan0, the IMU and console on DIR's
-# ptys, the depth sensor and OLED on sim:DIR/i2c.sock, GPIO and GPS off: no gpio-sim or gpsd in
-# the guest yet; the hull barometer off as shipped), DIR/control.ini and a signing key DIR/key.
+# ptys, the depth sensor and OLED on sim:DIR/i2c.sock, GPIO off (no gpio-sim in the guest),
+# the GPS off (gps_loss.sh turns it on with its own gpsd); the hull barometer off as shipped),
+# DIR/control.ini and a signing key DIR/key.
 # Under QEMU an emulated CPU misses loop periods and a process may go unscheduled for a few
 # hundred ms, so there: the sustained-overrun failsafe lifted to its maximum, and the drives',
 # IMU's and depth sensor's supervision at 1-2 s (the real bounds are tested in the simulator's
