@@ -424,7 +424,7 @@ static void job_sensors(struct control *c, uint64_t now_us)
 		if (!(c->battery_v > 0)) {
 			c->battery_v = p.battery_v;
 		} else {
-			double a = (double)c->period_us * 1e-6 / BATTERY_TAU_S;
+			double a = c->tick_dt_s / BATTERY_TAU_S; /* the time this tick stands for */
 			c->battery_v += a * (p.battery_v - c->battery_v);
 		}
 	}
@@ -582,15 +582,15 @@ static void job_modes(struct control *c, uint64_t now_us)
 		set_mode(c, CONTROL_MODE_DISARMED, "sensors ready");
 }
 
-/* The time a late job stands for: elapsed_us, at least its nominal period and at most
- * CONTROL_MAX_TICK_PERIODS of them (0: the first run, the nominal period).  Exact for a tick
- * that comes on time: (double)1000 * 1e-6 is the nominal 1e-3, bit for bit. */
+/* The time a job's run stands for: elapsed_us since its last run, at most CONTROL_MAX_TICK_PERIODS
+ * nominal periods (0: the first run, the nominal period).  No floor: the loop wakes at the measured
+ * time, so a late tick is followed by an early one, and only the sum of the two is real time.
+ * Exact for a tick that comes on time: (double)1000 * 1e-6 is the nominal 1e-3, bit for bit. */
 static double elapsed_s(uint64_t elapsed_us, double nominal_s)
 {
-	double dt = (double)elapsed_us * 1e-6;
-	if (!(dt > nominal_s))
+	if (!elapsed_us)
 		return nominal_s;
-	return fmin(dt, CONTROL_MAX_TICK_PERIODS * nominal_s);
+	return fmin((double)elapsed_us * 1e-6, CONTROL_MAX_TICK_PERIODS * nominal_s);
 }
 
 static void job_autopilot(struct control *c, uint64_t now_us)
@@ -792,7 +792,7 @@ static void job_gps(struct control *c, uint64_t now_us)
 				 f.lat_deg, f.lon_deg);
 		else
 			snprintf(text, sizeof text, "gps: %s", state == 1 ? "receiver lost" : "no fix");
-		if (c->gps_state || state == 3) /* the first "no fix" at boot is no news */
+		if (c->gps_state || state != 2) /* only the first "no fix" at boot is no news */
 			statustext(c, state == 1 ? MAV_SEVERITY_WARNING : MAV_SEVERITY_INFO, text);
 		c->gps_state = state;
 	}

@@ -54,7 +54,8 @@ struct control_efforts {
  * degrees of phase, and every slew limit times 10 ms is a step the legs take smoothly. */
 #define CONTROL_MAX_TICK_PERIODS 10
 /* The furthest the leg controller carries a drive's measured angle forward by its velocity (the
- * sample's age: its SYNC period and the bus; older samples are the drive-lost failsafe's). */
+ * sample's age: its SYNC period and the bus).  An older sample is carried 20 ms and no more; the
+ * drive's supervision (heartbeat, PDO timeout) decides when it is lost. */
 #define LEG_PREDICT_MAX_US 20000
 
 struct control {
@@ -64,11 +65,12 @@ struct control {
 	struct db_mav mav;
 	uint64_t period_us;
 	uint64_t now_us;       /* of the tick being run */
-	/* The time this tick stands for (s): now - the last tick's now, from one period up to
+	/* The time this tick stands for (s): now - the last tick's now, at most
 	 * CONTROL_MAX_TICK_PERIODS periods.  A tick that comes late (the loop missed periods) moves
 	 * the gait and the legs on by the time that really passed, not by one period: a loaded CPU
 	 * must not slow the flippers down (at two thirds of its frequency the swim gait cannot dive
-	 * the robot).  Longer stalls lose the rest: the overrun failsafe's business. */
+	 * the robot), nor jitter speed them up (an early tick after a late one stands for less).
+	 * Longer stalls lose the rest: the overrun failsafe's business. */
 	double tick_dt_s;
 	uint64_t last_tick_us;
 	uint64_t last_autopilot_us;

@@ -74,6 +74,7 @@ struct Cia402Drive::Impl {
 	// faults
 	bool hb_stopped = false, silent = false;
 	unsigned corrupt_left = 0, oor_left = 0;
+	bool corrupt_length_only = false;
 	uint32_t rng = 0x9E3779B9u;
 
 	Impl(db_can_port *port_, Params params) : port(port_), p(std::move(params)) { reset_node(); }
@@ -176,7 +177,7 @@ struct Cia402Drive::Impl {
 		if (corrupt_left) {
 			corrupt_left--;
 			uint32_t r = next_rand();
-			if ((r & 1) || !f.dlc)
+			if ((r & 1) || !f.dlc || corrupt_length_only)
 				f.dlc = uint8_t((f.dlc + 1 + (r >> 1) % 8) % 9);
 			else
 				f.data[(r >> 1) % f.dlc] ^= uint8_t(1u << ((r >> 8) & 7));
@@ -742,10 +743,14 @@ bool Cia402Drive::read_object(uint16_t index, uint8_t sub, uint32_t &value) cons
 void Cia402Drive::set_heartbeat_stopped(bool stopped) { impl_->hb_stopped = stopped; }
 void Cia402Drive::set_silent(bool silent) { impl_->silent = silent; }
 void Cia402Drive::inject_fault(uint16_t emcy_code) { impl_->fault(emcy_code); }
-void Cia402Drive::corrupt_next_frames(unsigned n) { impl_->corrupt_left = n; }
+void Cia402Drive::corrupt_next_frames(unsigned n, bool length_only)
+{
+	impl_->corrupt_left = n;
+	impl_->corrupt_length_only = length_only;
+}
 void Cia402Drive::out_of_range_next_tpdos(unsigned n) { impl_->oor_left = n; }
 
-void Cia402Drive::send_garbage(unsigned n, uint32_t seed)
+void Cia402Drive::send_garbage(unsigned n, uint32_t seed, bool unused_ids_only)
 {
 	impl_->rng = seed ? seed : 1;
 	for (unsigned i = 0; i < n; i++) {
@@ -753,7 +758,12 @@ void Cia402Drive::send_garbage(unsigned n, uint32_t seed)
 		uint8_t d[8];
 		for (auto &b : d)
 			b = uint8_t(impl_->next_rand());
-		impl_->send(r & 0x7FF, uint8_t((r >> 11) % 9), d);
+		uint32_t id = r & 0x7FF;
+		if (unused_ids_only) { // 127 + 128 + 128 free identifiers, drawn evenly
+			uint32_t k = id % 383;
+			id = k < 127 ? 0x101 + k : k < 255 ? 0x680 + (k - 127) : 0x780 + (k - 255);
+		}
+		impl_->send(id, uint8_t((r >> 11) % 9), d);
 	}
 }
 

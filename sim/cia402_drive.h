@@ -108,9 +108,15 @@ public:
 	void set_heartbeat_stopped(bool stopped);  // NMT still works, no heartbeats go out
 	void set_silent(bool silent);              // sends nothing at all (a dead transceiver)
 	void inject_fault(uint16_t emcy_code);     // Fault Reaction Active -> Fault, EMCY sent
-	void corrupt_next_frames(unsigned n);      // the next n frames go out with a wrong dlc / bits
+	// The next n frames go out with a wrong dlc or a flipped bit; length_only: a wrong dlc only
+	// (a sender's bug; on a real bus CAN's CRC stops a flipped bit, and a flipped statusword bit
+	// would read as a real fault).
+	void corrupt_next_frames(unsigned n, bool length_only = false);
 	void out_of_range_next_tpdos(unsigned n);  // the next n TPDOs carry impossible values
-	void send_garbage(unsigned n, uint32_t seed); // n random frames now
+	// n random frames now; unused_ids_only: only identifiers CANopen's predefined connection set
+	// leaves free (0x101-0x17F, 0x680-0x6FF, 0x780-0x7FF: a foreign device on the bus), none
+	// that a node would take for NMT, SYNC, EMCY, a PDO, an SDO or a heartbeat.
+	void send_garbage(unsigned n, uint32_t seed, bool unused_ids_only = false);
 
 private:
 	struct Impl;

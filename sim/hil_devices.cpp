@@ -101,7 +101,7 @@ int hil_emulate(const HilEmulation &o)
 			if (drive_kind && !(is >> f.leg))
 				f.leg = CANOPEN_MAX_NODES; /* refused below */
 		}
-		bool ok = !is.fail() && !(is >> extra) && f.t_s >= 0 &&
+		bool ok = !is.fail() && !(is >> extra) && f.t_s >= 0 && f.t_s <= 86400 &&
 			  ((drive_kind && f.leg < CANOPEN_MAX_NODES) || f.kind == "imu_garbage" || f.kind == "imu_stall" ||
 			   f.kind == "imu_resume" || f.kind == "gps_lost" || f.kind == "gps_resume");
 		if (!ok) {
@@ -263,12 +263,12 @@ int hil_emulate(const HilEmulation &o)
 						d.set_heartbeat_stopped(true);
 					else if (f.kind == "silent")
 						d.set_silent(true);
-					else if (f.kind == "corrupt") // a wrong length or a flipped bit in each
-						d.corrupt_next_frames(kCorruptFrames);
+					else if (f.kind == "corrupt") // a wrong length in each
+						d.corrupt_next_frames(kCorruptFrames, true);
 					else if (f.kind == "out_of_range") // impossible speed, current, temperature
 						d.out_of_range_next_tpdos(kCorruptFrames);
-					else if (f.kind == "garbage") // random identifiers, lengths and data
-						d.send_garbage(kGarbageFrames, 1000 + f.leg);
+					else if (f.kind == "garbage") // unused identifiers, random lengths and data
+						d.send_garbage(kGarbageFrames, 1000 + f.leg, true);
 					else
 						d.inject_fault(0x2310); // continuous over-current
 					if (!quiet)

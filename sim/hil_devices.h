@@ -35,10 +35,11 @@ struct HilEmulation {
 	                         // (ptys, symlinked), i2c.sock (the MS5837 depth sensor and the SSD1306 OLED,
 	                         // for hal/linux/i2c_sock.h); the OLED's last frame goes to oled.png
 	double seconds = 0;      // 0: until SIGINT/SIGTERM
-	std::string drive_faults; // "T KIND [LEG],...": heartbeat_stop | fault | silent LEG, corrupt
-	                          // LEG (its next 6 frames with a wrong length or a flipped bit),
+	std::string drive_faults; // "T KIND [LEG],...", T in [0, 86400] s: heartbeat_stop | fault |
+	                          // silent LEG, corrupt LEG (its next 6 frames with a wrong length),
 	                          // out_of_range LEG (its next 6 TPDOs with impossible speed, current,
-	                          // temperature), garbage LEG (64 random frames from its socket), or
+	                          // temperature), garbage LEG (64 random frames on identifiers no
+	                          // node uses, from its socket), or
 	                          // imu_garbage (4 KB of noise on the line) | imu_stall | imu_resume
 	                          // | gps_lost (the receiver falls silent) | gps_resume
 	double depth_m = 0;      // without a scenario: what the depth sensor reads (fresh water)

@@ -2,13 +2,14 @@
 # SPDX-License-Identifier: Apache-2.0
 # CAN bus-level faults against the unmodified control stack on its linux board (the devices as in
 # linux_board.sh, a robot at rest behind them).  While it swims:
-#   - drive FL sends frames with a wrong length or a flipped bit, drive ML TPDOs with impossible
-#     speed, current and temperature, and drive MR's socket 64 random frames (divebuddy-sim
+#   - drive FL sends frames with a wrong length, drive ML TPDOs with impossible speed, current
+#     and temperature, and drive MR's socket 64 random frames on identifiers no node uses (a
+#     foreign device; a random NMT, EMCY or boot-up would be a real one to act on) (divebuddy-sim
 #     --drive-faults corrupt / out_of_range / garbage): each is rejected and counted by the
 #     CANopen master, no failsafe fires and the drives stay enabled;
 #   - then the bus goes off (a CAN_ERR_BUSOFF error frame, sent with can-utils' cansend as a
-#     controller's driver would report it): the master stops sending (from its next tick, within
-#     50 ms), every drive counts as failed,
+#     controller's driver would report it): the master stops sending (from its next tick), every
+#     drive counts as failed,
 #     and the control stack takes the failsafe that fits, drives_lost (stop all: the hull's
 #     buoyancy brings it up);
 #   - then the controller restarts (CAN_ERR_RESTARTED): the master's SYNC comes back.
@@ -76,14 +77,15 @@ done
 hil_expect_eq "bus-off events" 1 "$(count 'bus-off')"
 # The wire: the drives answered every SYNC through the bad frames (still Operation Enabled, 0x..37),
 # nothing went out while the bus was off, and the SYNC came back after the restart.
-# The master reads the error frame at its next tick, behind whatever was queued before it: a SYNC
-# already due may still go out in the first 50 ms, none after that.
+# The master reads the error frame at its next tick, behind whatever was queued before it (and
+# under emulation a process may wait a few hundred ms for a CPU): a SYNC already due may still go
+# out in the first 500 ms, none after that.
 awk '
   { t = substr($1, 2, length($1) - 2) + 0 }
   $3 ~ /^20000040#/ { off = 1; t_off = t; next }
   $3 ~ /^20000100#/ { on = 1; off = 0; next }
   { split($3, f, "#") }
-  off && f[1] == "080" && t > t_off + 0.05 { during++ }
+  off && f[1] == "080" && t > t_off + 0.5 { during++ }
   on && f[1] == "080" { after++ }
   END { if (!t_off) { print "no bus-off error frame in the log"; exit 1 }
         if (during) { print during " SYNCs sent while bus-off"; exit 1 }

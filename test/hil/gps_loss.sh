@@ -9,20 +9,22 @@
 hil_need gpsd
 hil_setup divebuddy-sim divebuddy-control divebuddy-keygen
 hil_board_config "$dir" || hil_fail "cannot write the configuration"
-# The GPS on, at gpsd's address (no /etc/hosts in the guest: not "localhost").
+# The GPS on, at this test's gpsd (no /etc/hosts in the guest: not "localhost"; a port of its own,
+# so that natively a host's gpsd on 2947 is not the one asked).
 awk '/^\[/ { sec = $1 }
   sec == "[gps]" && $1 == "enabled" { $0 = "enabled = true" }
   sec == "[gps]" && $1 == "host" { $0 = "host = 127.0.0.1" }
+  sec == "[gps]" && $1 == "port" { $0 = "port = 29470" }
   { print }' "$dir/hardware.ini" > "$dir/hw.ini" && mv "$dir/hw.ini" "$dir/hardware.ini"
 
 "$bin/divebuddy-sim" --emulate-devices "$dir" --for 60 --drive-faults '9 gps_lost,16 gps_resume' > "$a.sim.log" 2>&1 &
 simpid=$!
 pids="$pids $simpid"
 hil_wait 20 grep -q 'devices in' "$a.sim.log" || hil_fail "the simulator's devices did not come up: $(cat "$a.sim.log")"
-gpsd -N -n -b -S 2947 -F "$dir/gpsd.sock" "$dir/gps" > "$a.gpsd.log" 2>&1 &
+gpsd -N -n -b -S 29470 -F "$dir/gpsd.sock" "$dir/gps" > "$a.gpsd.log" 2>&1 &
 gpsdpid=$!
 pids="$pids $gpsdpid"
-hil_wait 20 sh -c "grep -q ':0B83 ' /proc/net/tcp" || hil_fail "gpsd is not listening on port 2947 (0x0B83): $(cat "$a.gpsd.log")"
+hil_wait 20 sh -c "grep -q ':731E ' /proc/net/tcp" || hil_fail "gpsd is not listening on port 29470 (0x731E): $(cat "$a.gpsd.log")"
 "$bin/divebuddy-control" --config "$dir/control.ini" --backend linux --hardware "$dir/hardware.ini" --key "$dir/key" \
   --rt-priority 0 --udp-port 127.0.0.1:14660 --udp-peer 127.0.0.1:14661 --run-for 22 > "$a.control.log" 2>&1 ||
   hil_fail "divebuddy-control failed: $(tail -20 "$a.control.log")"

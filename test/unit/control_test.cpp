@@ -519,7 +519,7 @@ TEST_F(Control, LateTicksMoveTheGaitByTheTimeThatPassed)
 		run(ticks);
 		step_us_ = 0;
 		t_ -= step_us - c_.period_us; // and the next one on time
-		return std::remainder(c_.gait.phase_rad - before, 2 * M_PI) + (c_.gait.phase_rad < before ? 2 * M_PI : 0);
+		return std::fmod(c_.gait.phase_rad - before + 2 * M_PI, 2 * M_PI); // advances < 2 pi here
 	};
 	const double f = c_.gait.frequency_hz;
 	ASSERT_GT(f, 1.0);
@@ -528,6 +528,12 @@ TEST_F(Control, LateTicksMoveTheGaitByTheTimeThatPassed)
 	const double late = advance(50, 2000);     // 100 ms in 50 ticks
 	EXPECT_NEAR(late, on_time, 1e-3) << "half the ticks, the same 100 ms of gait";
 	EXPECT_NEAR(c_.tick_dt_s, 2e-3, 1e-12);
+	// Jitter: late by 0.2 ms, then early by as much (the loop sleeps to fixed deadlines and wakes
+	// at the measured time).  The gait keeps real time, not 1.1 times it.
+	double jitter = 0;
+	for (int k = 0; k < 50; k++)
+		jitter += advance(1, 1200) + advance(1, 800);
+	EXPECT_NEAR(jitter, on_time, 1e-3) << "100 ms of jittery ticks, 100 ms of gait";
 	const double stall = advance(1, 50000);    // one tick after a 50 ms stall
 	EXPECT_NEAR(stall, 2 * M_PI * f * CONTROL_MAX_TICK_PERIODS * 1e-3, 1e-3);
 	EXPECT_NEAR(c_.tick_dt_s, CONTROL_MAX_TICK_PERIODS * 1e-3, 1e-12);
@@ -543,6 +549,9 @@ TEST_F(Control, GpsFixGoesOutAndItsGainAndLossAreSaid)
 	run_s(2.0);
 	EXPECT_TRUE(of(MAVLINK_MSG_ID_GPS_RAW_INT).empty());
 	EXPECT_EQ(console_lines_with("gps:"), 0) << console();
+	fake_->gps_rc = -EIO; // fitted, but gpsd is not answering from the start: said
+	run_s(2.0);
+	EXPECT_EQ(console_lines_with("gps: receiver lost"), 1) << console();
 
 	fake_->gps_rc = 0;
 	fake_->gps = hal_gps_fix{HAL_GPS_FIX_3D, 45.5048, -73.5772, 0.2, 0.9, 0};
@@ -573,7 +582,7 @@ TEST_F(Control, GpsFixGoesOutAndItsGainAndLossAreSaid)
 	run_s(2.0);
 	mavlink_msg_gps_raw_int_decode(&of(MAVLINK_MSG_ID_GPS_RAW_INT).back(), &g);
 	EXPECT_EQ(g.fix_type, GPS_FIX_TYPE_NO_GPS);
-	EXPECT_EQ(console_lines_with("gps: receiver lost"), 1) << console();
+	EXPECT_EQ(console_lines_with("gps: receiver lost"), 2) << console();
 
 	fake_->gps = hal_gps_fix{HAL_GPS_FIX_2D, 95.0, 0, 0, 1, 0}; // an impossible latitude is no fix
 	fake_->gps_rc = 0;

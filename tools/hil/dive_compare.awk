@@ -8,7 +8,8 @@
 # REF_START_S RUN_START_S"; exits 1 when a run never passes START_M or the logs' rates differ.
 #   awk -F, -f tools/hil/dive_compare.awk REF_TRUTH.csv RUN_TRUTH.csv
 BEGIN { if (start_m == "") start_m = 0.5 }
-function root(x,  r, i) { # square root by Newton's method: busybox awk has no math library
+function root(x,  r, i) { # square root by Newton's method: Debian's busybox-static awk (the HIL
+                          # guest's) is built without its math library
   if (x <= 0) return 0
   r = x > 1 ? x : 1
   for (i = 0; i < 60; i++) r = (r + x / r) / 2
