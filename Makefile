@@ -152,7 +152,7 @@ $(foreach d,$(TEST_DIRS),$(eval $(call test_rule,$(d))))
 # ---- benchmarks: test/bench/*.cpp, each a program printing JSON lines (tools/run-bench.sh) -----
 BENCH_SRC  := $(wildcard test/bench/*.cpp)
 BENCH_BINS := $(patsubst test/bench/%.cpp,$(BUILD)/bench/%,$(BENCH_SRC))
-$(BUILD)/bench/%: $(BUILD)/obj/test/bench/%.cpp.o $(LIB_FW) $(LIB_SIM) $(LIB_HAL) $(LIB_COMMON)
+$(BUILD)/bench/%: $(BUILD)/obj/test/bench/%.cpp.o $(LIB_FW) $(LIB_SIM) $(LIB_VISION) $(LIB_HAL) $(LIB_COMMON)
 	@mkdir -p $(@D)
 	@echo "  LD      $@"
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_SIM) $(PKGS_BENCH),--libs) $(LIBS_C) -o $@

@@ -28,13 +28,17 @@ names = {"BM_PhysicsStep": "sim.physics_step_us", "BM_ControlTick": "control.tic
          "BM_BlackboxLogSnapshot": "control.blackbox_log_snapshot_us",
          "BM_BlackboxLogRawSnapshot": "control.blackbox_log_raw_us",
          "BM_BlackboxLogMode": "control.blackbox_log_mode_us",
-         "BM_BlackboxLogRingFull": "control.blackbox_log_ring_full_us"}
+         "BM_BlackboxLogRingFull": "control.blackbox_log_ring_full_us",
+         "BM_FourierTagDecode": "vision.fourier_tag_decode_us"}
 for r in json.load(open(sys.argv[1]))["benchmarks"]:
     if r.get("error_occurred"):
         sys.exit("bench %s: %s" % (r["name"], r.get("error_message")))
     scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[r["time_unit"]]
     name = names.get(r["name"], "%s.%s" % (sys.argv[2], r["name"]))
     print(json.dumps({"name": name, "value": round(r["cpu_time"] * scale, 4), "unit": "us"}))
+    if r["name"] == "BM_FourierTagDecode":  # goal >= 1000 (docs/vision.md)
+        print(json.dumps({"name": "vision.fourier_tag_decodes_per_s",
+                          "value": round(1e6 / (r["cpu_time"] * scale), 1), "unit": "1/s"}))
 PY
 done
 
