@@ -157,13 +157,19 @@ $(BUILD)/bench/%: $(BUILD)/obj/test/bench/%.cpp.o $(LIB_FW) $(LIB_SIM) $(LIB_VIS
 	@echo "  LD      $@"
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_SIM) $(PKGS_BENCH),--libs) $(LIBS_C) -o $@
 
-# ---- HIL helpers: test/hil/*.c, each a small program the HIL tests run (docs/hil.md) ------------
+# ---- HIL helpers: test/hil/*.c and *.cpp, each a small program the HIL tests run (docs/hil.md) ---
 HIL_BIN_SRC := $(wildcard test/hil/*.c)
-HIL_BINS    := $(patsubst test/hil/%.c,$(BUILD)/hil-bin/%,$(HIL_BIN_SRC))
+HIL_BIN_CXX := $(wildcard test/hil/*.cpp)
+HIL_BINS    := $(patsubst test/hil/%.c,$(BUILD)/hil-bin/%,$(HIL_BIN_SRC)) \
+               $(patsubst test/hil/%.cpp,$(BUILD)/hil-bin/%,$(HIL_BIN_CXX))
 $(BUILD)/hil-bin/%: test/hil/%.c $(LIB_HAL) $(LIB_COMMON)
 	@mkdir -p $(@D)
 	@echo "  CC      $@"
 	@$(CC) $(CPPFLAGS) $(CFLAGS) $(LDFLAGS) $< $(LIB_HAL) $(LIB_COMMON) $(LIBS_C) -o $@
+$(BUILD)/hil-bin/%: $(BUILD)/obj/test/hil/%.cpp.o $(LIB_VISION) $(LIB_COMMON)
+	@mkdir -p $(@D)
+	@echo "  LD      $@"
+	@$(CXX) $(LDFLAGS) $^ $(call pkg,opencv4,--libs) $(LIBS_C) -o $@
 
 # ---- user-facing targets -------------------------------------------------------------------
 .PHONY: all build-all deps test sim hil bench fuzz cross install clean distclean help

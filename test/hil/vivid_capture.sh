@@ -1,8 +1,10 @@
 #!/bin/sh
 # SPDX-License-Identifier: Apache-2.0
 # The HIL environment's camera: the vivid module loads, exposes a V4L2 video capture node, takes a
-# format, and streams frames of exactly that size through mmap (what the vision stack's V4L2
-# source will do).  Two captured frames are kept as an artefact.
+# format, and streams frames of exactly that size through mmap, first with v4l2-ctl, then through
+# the vision stack's own V4L2 frame source (vision/frame_source.h, test/hil/v4l2_source.cpp):
+# format and size negotiated, mmap streaming, the driver's timestamps.  Two frames from v4l2-ctl
+# and the source's first frame (PNG) are kept as artefacts.
 . tools/hil/testlib.sh
 hil_need modprobe v4l2-ctl
 
@@ -40,4 +42,11 @@ v4l2-ctl -d "$node" --stream-mmap=3 --stream-count=2 --stream-to="$out" ||
   hil_fail "mmap streaming from $node failed"
 size=$(wc -c < "$out")
 hil_expect_eq "bytes in 2 frames of 320x180 YUYV" $((2 * 320 * 180 * 2)) "$size"
-echo "ok: $node is vivid, 320x180 YUYV, 2 frames streamed ($size bytes)"
+echo "v4l2-ctl: $node is vivid, 320x180 YUYV, 2 frames streamed ($size bytes)"
+
+# The vision stack's V4L2 source: 640x360 at 30 fps asked, 30 frames read and checked.
+[ -x "$HIL_BIN/v4l2_source" ] || hil_fail "v4l2_source not built in $HIL_BIN"
+"$HIL_BIN/v4l2_source" "$node" 640 360 30 30 "$HIL_ARTEFACTS/vivid_capture.source.png" ||
+  hil_fail "the vision stack's V4L2 source failed on $node"
+[ -s "$HIL_ARTEFACTS/vivid_capture.source.png" ] || hil_fail "no frame saved from the V4L2 source"
+echo "ok: $node is vivid; v4l2-ctl and the vision stack's V4L2 source both stream from it"
