@@ -91,8 +91,11 @@ awk '
         if (during) { print during " SYNCs sent while bus-off"; exit 1 }
         if (after < 10) { print "only " after + 0 " SYNCs after the restart"; exit 1 } }' "$log" > "$dir/wire" ||
   hil_fail "on the wire: $(cat "$dir/wire")"
+# Each drive's last status before the bus-off (its last TPDO1: under emulation the simulator may
+# have been off the CPU for tens of ms just then) says Operation Enabled.
+sed -n '/ 20000040#/q; p' "$log" > "$dir/before-bus-off.log"
 for node in 11 12 15; do
-  sed -n '/ 20000040#/q; p' "$log" | tail -n 200 | grep -q " vcan0 $(printf '%03X' $((0x180 + node)))#37" ||
-    hil_fail "node $node was not Operation Enabled just before the bus-off"
+  last=$(grep " vcan0 $(printf '%03X' $((0x180 + node)))#" "$dir/before-bus-off.log" | tail -n 1)
+  case $last in *"#37"*) ;; *) hil_fail "node $node was not Operation Enabled before the bus-off: last status '$last'" ;; esac
 done
 echo "ok: corrupted, out-of-range and random frames rejected and counted without a failsafe; bus-off raised drives_lost, the master fell silent and resumed after the restart"
