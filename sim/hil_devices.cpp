@@ -287,20 +287,22 @@ int hil_emulate(const HilEmulation &o)
 			// setpoint of the last SYNC carried on by the velocity offset for at most one
 			// interpolation period (0x60C2).  Held as a step instead, the servo fights the
 			// feed-forward and the flippers lose a third of their stroke.
-			for (unsigned i = 0; i < drives.size() && i < DB_LEGS; i++)
+			double interp_s[DB_LEGS] = {};
+			for (unsigned i = 0; i < drives.size() && i < DB_LEGS; i++) {
 				if (drives[i]->counters().syncs != last_sync[i]) { // a SYNC came: on the physics' clock, now
 					last_sync[i] = drives[i]->counters().syncs;
 					sync_phys_us[i] = phys_us;
 				}
+				uint32_t units = 0, index = uint8_t(-3); // 0x60C2: units x 10^index s
+				drives[i]->read_object(0x60C2, 1, units);
+				drives[i]->read_object(0x60C2, 2, index);
+				interp_s[i] = units * std::pow(10.0, (int8_t)index);
+			}
 			LegCommand legs[DB_LEGS];
 			for (unsigned steps = 0; phys_us + kTickUs <= now && steps < kMaxStepsPerPass; steps++) {
 				for (unsigned i = 0; i < drives.size() && i < DB_LEGS; i++) {
 					const DriveSetpoint sp = drives[i]->setpoint();
-					uint32_t units = 0, index = uint8_t(-3); // 0x60C2: units x 10^index s
-					drives[i]->read_object(0x60C2, 1, units);
-					drives[i]->read_object(0x60C2, 2, index);
-					const double interp_s = units * std::pow(10.0, (int8_t)index);
-					const double ahead_s = std::min((double)(phys_us - sync_phys_us[i]) * 1e-6, interp_s);
+					const double ahead_s = std::min((double)(phys_us - sync_phys_us[i]) * 1e-6, interp_s[i]);
 					legs[i].enabled = sp.enabled;
 					legs[i].angle_rad = sp.angle_rad + (sp.enabled ? sp.velocity_ff_rad_s * ahead_s : 0);
 					legs[i].velocity_ff_rad_s = sp.velocity_ff_rad_s;
