@@ -41,7 +41,8 @@ define pkg
 $(or $(shell $(PKG_CONFIG) $(2) $(1) 2>/dev/null),$(if $(filter deps clean distclean help,$(MAKECMDGOALS)),,$(error $(PKG_CONFIG) cannot find '$(1)': run 'make deps' (a cross build needs the target architecture's -dev packages and $(PKG_CONFIG)))))
 endef
 PKGS_C    := inih cairo libsocketcan libgpiod libgps
-PKGS_SIM  := ode opencv4
+PKGS_SIM  := ode opencv4 apriltag
+PKGS_VISION := opencv4 apriltag cairo
 PKGS_TEST := gtest gmock
 PKGS_BENCH := benchmark
 
@@ -94,7 +95,7 @@ $(BUILD)/lib/%.a:
 $(BUILD)/obj/sim/%.o: EXTRA_CXXFLAGS = $(call pkg,$(PKGS_SIM),--cflags)
 $(BUILD)/obj/test/%.o: EXTRA_CXXFLAGS = $(call pkg,$(PKGS_SIM) $(PKGS_TEST),--cflags) -Itest/include
 $(BUILD)/obj/hal/fake/%.o $(BUILD)/obj/tools/%.o: EXTRA_CFLAGS = $(call pkg,cairo,--cflags)
-$(BUILD)/obj/vision/%.o: EXTRA_CXXFLAGS = $(call pkg,opencv4,--cflags)
+$(BUILD)/obj/vision/%.o: EXTRA_CXXFLAGS = $(call pkg,$(PKGS_VISION),--cflags)
 
 # The generated MAVLink headers come in through -isystem, which -MMD does not track: a dialect
 # change rebuilds every object (the stamp is a normal prerequisite, not order-only).
@@ -134,9 +135,16 @@ $(SIMBIN): $(call obj,sim/main.cpp) $(LIB_SIM) $(LIB_HAL) $(LIB_COMMON)
 $(VISION): $(call obj,vision/main.cpp) $(LIB_VISION) $(LIB_COMMON)
 	@mkdir -p $(@D)
 	@echo "  LD      $@"
-	@$(CXX) $(LDFLAGS) $^ $(LIBS_C) -o $@
+	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
 
-PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(TOOLS)
+# divebuddy-tags (vision/tags/tags_main.cpp): print the RoboChat cards, detect and decode markers.
+TAGS := $(BIN)/divebuddy-tags
+$(BIN)/divebuddy-tags: $(call obj,vision/tags/tags_main.cpp) $(LIB_VISION) $(LIB_COMMON)
+	@mkdir -p $(@D)
+	@echo "  LD      $@"
+	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
+
+PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(if $(wildcard vision/tags/tags_main.cpp),$(TAGS)) $(TOOLS)
 
 # ---- tests: one GoogleTest binary per folder of test/, every *_test.cpp in it ----------------
 TEST_DIRS := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard test/*/*_test.cpp)))))
@@ -169,7 +177,7 @@ $(BUILD)/hil-bin/%: test/hil/%.c $(LIB_HAL) $(LIB_COMMON)
 $(BUILD)/hil-bin/%: $(BUILD)/obj/test/hil/%.cpp.o $(LIB_VISION) $(LIB_COMMON)
 	@mkdir -p $(@D)
 	@echo "  LD      $@"
-	@$(CXX) $(LDFLAGS) $^ $(call pkg,opencv4,--libs) $(LIBS_C) -o $@
+	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
 
 # ---- user-facing targets -------------------------------------------------------------------
 .PHONY: all build-all deps test sim hil bench fuzz cross install clean distclean help

@@ -15,12 +15,15 @@ CANOPEN_PINS=(canopen==2.4.1 python-can==4.6.1 packaging==26.4 typing_extensions
 
 debs=(
   build-essential pkg-config python3 python3-venv
-  libinih-dev libode-dev libopencv-dev libopencv-contrib-dev libeigen3-dev
+  libinih-dev libode-dev libopencv-dev libopencv-contrib-dev libeigen3-dev libapriltag-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev rt-tests valgrind
   libsocketcan-dev
   libgpiod-dev libgps-dev gpsd
 )
+# The vision tests' real photographs of markers, which nobody here made: the ArUco tutorials'
+# pictures in OpenCV's documentation (test/unit/real_photos_test.cpp).
+debs+=(opencv-doc)
 # make hil (tools/hil/run, docs/hil.md): the tests' tools, and busybox, kmod and cpio for the QEMU
 # guest's initramfs; QEMU and Debian's kernel (it ships vcan, vivid, i2c-stub) only where this
 # kernel cannot create a vcan interface itself.

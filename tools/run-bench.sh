@@ -16,6 +16,7 @@ trap 'rm -rf "$tmp"' EXIT
 for b in "$build"/bench/*; do
   [[ -x "$b" ]] || continue
   [[ $(basename "$b") == control_callgrind ]] && continue # runs under callgrind in bench-rt.sh
+  [[ $(basename "$b") == *_figures ]] && continue         # below
   "$b" --benchmark_format=json --benchmark_min_time=0.5 > "$tmp/out.json" 2> "$tmp/err" || {
     echo "bench: $(basename "$b") failed:"; cat "$tmp/err"; exit 1; }
   python3 - "$tmp/out.json" "$(basename "$b")" >> "$results" <<'PY'
@@ -40,6 +41,14 @@ for r in json.load(open(sys.argv[1]))["benchmarks"]:
         print(json.dumps({"name": "vision.fourier_tag_decodes_per_s",
                           "value": round(1e6 / (r["cpu_time"] * scale), 1), "unit": "1/s"}))
 PY
+done
+
+# Figure programs (test/bench/*_figures.cpp): each measures what Google Benchmark cannot express
+# (rates against a baseline in the same run, detection ranges) and prints the JSON lines itself.
+for b in "$build"/bench/*_figures; do
+  [[ -x "$b" ]] || continue
+  "$b" --out-dir "$(dirname "$results")" >> "$results" 2> "$tmp/err" || {
+    echo "bench: $(basename "$b") failed:"; cat "$tmp/err"; exit 1; }
 done
 
 # Real-time factors of whole runs in lockstep with the real control and vision stacks:

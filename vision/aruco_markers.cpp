@@ -7,6 +7,8 @@
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "marker_quality.h"
+
 namespace db::vision {
 
 struct ArucoMarkers::Impl {
@@ -20,16 +22,28 @@ ArucoMarkers::ArucoMarkers(const ArucoParams &p) : impl_(new Impl)
 	impl_->p = p;
 	impl_->dict = cv::aruco::getPredefinedDictionary(p.dictionary);
 	auto &d = impl_->params = cv::aruco::DetectorParameters::create();
-	d->adaptiveThreshWinSizeMin = p.thresh_win_min;
-	d->adaptiveThreshWinSizeMax = p.thresh_win_max;
-	d->adaptiveThreshWinSizeStep = p.thresh_win_step;
-	d->minMarkerPerimeterRate = p.min_perimeter_rate;
-	d->cornerRefinementMethod = p.subpixel ? cv::aruco::CORNER_REFINE_SUBPIX : cv::aruco::CORNER_REFINE_NONE;
+	if (p.opencv_default)
+		return;
+	const int win = std::max(3, p.thresh_win | 1);
+	d->adaptiveThreshWinSizeMin = win;
+	d->adaptiveThreshWinSizeMax = win;
+	d->adaptiveThreshWinSizeStep = 10;
+	d->adaptiveThreshConstant = p.thresh_offset;
+	// Sub-pixel refinement is done once, at full resolution, below.
+	d->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;
 }
 
 ArucoMarkers::~ArucoMarkers() = default;
 
 namespace {
+
+// The predefined dictionaries' minimum distance between words (OpenCV's dictionary.hpp), in
+// cv::aruco::PREDEFINED_DICTIONARY_NAME order.
+int min_distance(int dictionary)
+{
+	static const int d[] = {4, 3, 3, 2, 8, 7, 6, 5, 13, 12, 11, 9, 19, 18, 17, 14, 3, 5, 9, 10, 11};
+	return dictionary >= 0 && dictionary < (int)(sizeof d / sizeof d[0]) ? d[dictionary] : 2;
+}
 
 // The marker's cells sampled from the image (the inner markerSize x markerSize bits), and the
 // mean grey of its black border ring and of the white margin just outside it.
@@ -80,7 +94,70 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 		grey = image;
 	std::vector<std::vector<cv::Point2f>> corners;
 	std::vector<int> ids;
-	cv::aruco::detectMarkers(grey, impl_->dict, corners, ids, impl_->params);
+	const ArucoParams &p = impl_->p;
+	if (p.opencv_default) {
+		cv::aruco::detectMarkers(grey, impl_->dict, corners, ids, impl_->params);
+	} else {
+		// The pyramid: level l is the image at 1 / 2^l.  A marker found at a coarser level
+		// is kept unless a finer level found the same id at the same place.
+		cv::Mat level = grey;
+		float scale = 1;
+		for (int l = 0; l < std::max(1, p.pyramid_levels); l++) {
+			const int dim = std::max(level.cols, level.rows);
+			const double min_side = l == 0 ? p.min_side_px : p.min_side_coarse_px;
+			if (dim < 4 * min_side)
+				break;
+			impl_->params->minMarkerPerimeterRate = 4 * min_side / dim;
+			std::vector<std::vector<cv::Point2f>> lc;
+			std::vector<int> li;
+			cv::aruco::detectMarkers(level, impl_->dict, lc, li, impl_->params);
+			for (size_t k = 0; k < li.size(); k++) {
+				if (lc[k].size() != 4)
+					continue;
+				for (auto &q : lc[k]) // pixel centres at integers at every level
+					q = (q + cv::Point2f(0.5f, 0.5f)) * scale - cv::Point2f(0.5f, 0.5f);
+				cv::Point2f c = (lc[k][0] + lc[k][1] + lc[k][2] + lc[k][3]) * 0.25f;
+				double side = cv::norm(lc[k][0] - lc[k][2]) / std::sqrt(2.0);
+				bool dup = false;
+				for (size_t j = 0; j < ids.size() && !dup; j++) {
+					cv::Point2f cj = (corners[j][0] + corners[j][1] + corners[j][2] + corners[j][3]) * 0.25f;
+					dup = ids[j] == li[k] && cv::norm(cj - c) < 0.3 * side;
+				}
+				if (!dup) {
+					corners.push_back(lc[k]);
+					ids.push_back(li[k]);
+				}
+			}
+			if (l + 1 < p.pyramid_levels) {
+				cv::Mat next;
+				cv::resize(level, next, cv::Size(level.cols / 2, level.rows / 2), 0, 0, cv::INTER_AREA);
+				level = next;
+				scale *= 2;
+			}
+		}
+		if (p.subpixel) {
+			// Refine within a window of about a third of a cell (at least 2 px, which is
+			// what a coarse level's corner can be off by).
+			const int cells = impl_->dict->markerSize + 2;
+			for (auto &c : corners) {
+				double side = (cv::norm(c[0] - c[1]) + cv::norm(c[1] - c[2]) + cv::norm(c[2] - c[3]) +
+					       cv::norm(c[3] - c[0])) / 4;
+				int w = std::clamp((int)std::lround(side / cells / 3), 2, 12);
+				std::vector<cv::Point2f> r = c;
+				cv::cornerSubPix(grey, r, cv::Size(w, w), cv::Size(-1, -1),
+						 cv::TermCriteria(cv::TermCriteria::MAX_ITER | cv::TermCriteria::EPS, 30, 0.01));
+				// A corner that ran off (further than its window: a blurred or cut corner)
+				// keeps the detector's estimate.
+				for (int i = 0; i < 4; i++)
+					if (cv::norm(r[i] - c[i]) <= w)
+						c[i] = r[i];
+			}
+		}
+	}
+	// Bit errors are accepted only with a margin: e errors need 2e + 2 <= the dictionary's
+	// minimum distance, so that the word read is still at least two bits nearer its own than
+	// any other (DICT_4X4_50, 4 apart, may have one; DICT_ARUCO_ORIGINAL, 3, none).
+	const int max_errors = std::min(p.max_bit_errors, std::max(0, (min_distance(p.dictionary) - 2) / 2));
 	for (size_t k = 0; k < ids.size(); k++) {
 		if (corners[k].size() != 4)
 			continue;
@@ -92,23 +169,23 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 		for (int i = 0; i < 4; i++)
 			side += cv::norm(d.corners[i] - d.corners[(i + 1) % 4]);
 		d.side_px = side / 4;
+		if (!p.opencv_default && (d.side_px < p.min_side_px || !cv::isContourConvex(corners[k])))
+			continue;
 		cv::Mat code;
 		double border = 0, margin = 0;
 		sample(grey, d.corners, impl_->dict->markerSize, code, border, margin);
 		d.bit_errors = impl_->dict->getDistanceToId(code, d.id, false);
 		d.edge_contrast = margin - border;
-		if (d.bit_errors > impl_->p.max_bit_errors || d.edge_contrast < impl_->p.min_edge_contrast)
+		if (d.bit_errors > max_errors || d.edge_contrast < p.min_edge_contrast)
 			continue;
-		// Quality: each bit error costs a third; a marker under 20 px or with less than
-		// full_contrast is proportionally less sure (tunable).
-		double q = std::max(0.0, 1.0 - d.bit_errors / 3.0);
-		q *= std::min(1.0, d.side_px / 20.0) * std::clamp(d.edge_contrast / impl_->p.full_contrast, 0.0, 1.0);
-		d.quality = q;
+		d.quality = square_marker_quality(d.bit_errors, d.side_px, d.edge_contrast, impl_->p.full_contrast);
 		out.push_back(d);
 	}
 	std::sort(out.begin(), out.end(), [](const ArucoDetection &a, const ArucoDetection &b) { return a.id < b.id; });
 	return out;
 }
+
+int ArucoMarkers::size() const { return impl_->dict->bytesList.rows; }
 
 cv::Mat ArucoMarkers::render(int id, int side_px) const
 {

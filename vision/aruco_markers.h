@@ -2,8 +2,7 @@
 //
 // ArUco markers through OpenCV's aruco module (contrib 4.6), the RoboChat cards' default family,
 // with parameters for water and a quality per detection that the dialog engine will use as the
-// observation's confidence.  The first step of issue 6's fiducials: AprilTag through libapriltag
-// and the measured comparison of the two come next (docs/vision.md).
+// observation's confidence (marker_quality.h).  docs/vision.md compares it with AprilTag.
 #ifndef DB_VISION_ARUCO_MARKERS_H
 #define DB_VISION_ARUCO_MARKERS_H
 
@@ -17,21 +16,37 @@ namespace db::vision {
 
 struct ArucoParams {
 	int dictionary = 0; // cv::aruco::DICT_4X4_50 (config/tokens.ini's [aruco] ids)
-	// tunable: adaptive threshold windows (px, odd).  Water's uneven light and backscatter want a
-	// wider range than OpenCV's default 3..23: cards held close fill large windows.
-	int thresh_win_min = 5, thresh_win_max = 45, thresh_win_step = 10;
-	// tunable: the smallest marker, as a fraction of the image's larger side (OpenCV's default
-	// 0.03 loses a 20 px marker in a 1024 px frame).
-	double min_perimeter_rate = 0.015;
-	// Corners refined to sub-pixel accuracy (the dialog does not need it; pose and servoing do).
+	// tunable: candidates are searched on an image pyramid (full, 1/2, 1/4, ... resolution),
+	// each level thresholded once with an adaptive window of thresh_win px, instead of
+	// OpenCV's default of three windows (3, 13, 23) at full resolution.  A fixed window at a
+	// coarser level is a wider window on the scene, so a marker held close (large cells that
+	// a small window cannot span) is found where it is small, and a distant one at full
+	// resolution, at a third of the default's thresholding and contour cost (docs/vision.md).
+	int thresh_win = 9;
+	// tunable: a pixel is dark when this many grey levels below its window's mean (OpenCV's
+	// default 7; 10 finds the same markers in the real photographs of real_photos_test.cpp with
+	// a fifth fewer contours in textured ground).
+	double thresh_offset = 10;
+	int pyramid_levels = 4;
+	// tunable: the smallest marker searched for at full resolution (side, px), and at each
+	// coarser level (side at that level; markers smaller than this there were the finer
+	// levels' to find).  12 px is a 4x4 marker's two pixels per cell.
+	double min_side_px = 12;
+	double min_side_coarse_px = 16;
+	// Corners refined to sub-pixel accuracy at full resolution (the dialog does not need it;
+	// pose and servoing do).
 	bool subpixel = true;
 	// tunable: a detection is kept only with at most this many bit errors against its word and at
-	// least this contrast between its black border and the white margin (grey levels): what
-	// OpenCV's error correction accepts in noise or silt is not a card.
+	// least this contrast between its black border and the white margin (grey levels), both
+	// measured again at full resolution: what OpenCV's error correction accepts in noise or silt
+	// is not a card.
 	int max_bit_errors = 1;
 	double min_edge_contrast = 20;
 	// tunable: the contrast at which a detection's quality stops growing (murky water halves it).
 	double full_contrast = 80;
+	// OpenCV's own detector with its default parameters, for comparison (the benchmark's
+	// baseline): one full-resolution pass with its three windows; the gates above still apply.
+	bool opencv_default = false;
 };
 
 struct ArucoDetection {
@@ -55,6 +70,8 @@ public:
 	std::vector<ArucoDetection> detect(const cv::Mat &image) const;
 	// A marker's image (white margin of one cell around it) for cards and tests.
 	cv::Mat render(int id, int side_px) const;
+	// The number of ids in the dictionary.
+	int size() const;
 
 private:
 	struct Impl;

@@ -30,7 +30,8 @@ TEST(TokenMap, ShippedFileLoadsWithTheCoreVocabularyInEveryFamily)
 		EXPECT_EQ(execute, 1) << to_string(f);
 		EXPECT_EQ(reset, 1) << to_string(f);
 	}
-	EXPECT_EQ(m.find(MarkerFamily::Aruco, 49), nullptr) << "unmapped ids are not tokens";
+	for (int simple : {16, 17, 28, 34, 37}) // the codes the world draws by accident
+		EXPECT_EQ(m.find(MarkerFamily::Aruco, simple), nullptr) << "unmapped ids are not tokens: " << simple;
 	EXPECT_EQ(m.markers_of("EXECUTE").size(), 3u) << "one card per family";
 }
 
