@@ -46,7 +46,8 @@ const FamilyEntry kFamilies[] = {
 
 // The library's corners wrap counter-clockwise in the image starting at the tag's bottom-left
 // as printed (apriltag_to_image's last row); ours start at its top-left and go clockwise, as
-// OpenCV's ArUco corners do.
+// OpenCV's ArUco corners do.  Its pixel centres are at half-integers (AprilRobotics/apriltag
+// issues 121 and 345): corners are moved by half a pixel to OpenCV's convention.
 constexpr int kFromLibrary[4] = {3, 2, 1, 0};
 
 } // namespace
@@ -145,8 +146,9 @@ std::vector<AprilTagDetection> AprilTagMarkers::detect(const cv::Mat &image) con
 		d.id = det->id;
 		d.bit_errors = det->hamming;
 		d.decision_margin = det->decision_margin;
+		// The library puts pixel centres at (0.5, 0.5), OpenCV (and every Marker) at integers.
 		for (int i = 0; i < 4; i++)
-			d.corners[i] = cv::Point2f((float)det->p[kFromLibrary[i]][0], (float)det->p[kFromLibrary[i]][1]);
+			d.corners[i] = cv::Point2f((float)det->p[kFromLibrary[i]][0] - 0.5f, (float)det->p[kFromLibrary[i]][1] - 0.5f);
 		double per = 0;
 		for (int i = 0; i < 4; i++)
 			per += cv::norm(d.corners[i] - d.corners[(i + 1) % 4]);

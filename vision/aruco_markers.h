@@ -21,12 +21,14 @@ struct ArucoParams {
 	// OpenCV's default of three windows (3, 13, 23) at full resolution.  A fixed window at a
 	// coarser level is a wider window on the scene, so a marker held close (large cells that
 	// a small window cannot span) is found where it is small, and a distant one at full
-	// resolution, at a third of the default's thresholding and contour cost (docs/vision.md).
-	int thresh_win = 9;
+	// resolution, at about half the default's thresholding and contour cost (docs/vision.md).
+	// 15 px: in murky water a 9 px window lost the cards the veiling light had washed out
+	// (water_scene renders at 3.5 m: 2 of 12 found, against 12).
+	int thresh_win = 15;
 	// tunable: a pixel is dark when this many grey levels below its window's mean (OpenCV's
-	// default 7; 10 finds the same markers in the real photographs of real_photos_test.cpp with
-	// a fifth fewer contours in textured ground).
-	double thresh_offset = 10;
+	// default 7; 10 needs a third fewer contours in textured ground but lost murky water's
+	// cards at 3.5 m; 8 keeps them at 2.5 x OpenCV's default speed, where 7 gives 2.1 x).
+	double thresh_offset = 8;
 	int pyramid_levels = 4;
 	// tunable: the smallest marker searched for at full resolution (side, px), and at each
 	// coarser level (side at that level; markers smaller than this there were the finer

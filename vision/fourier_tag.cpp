@@ -84,6 +84,7 @@ inline double sample(const cv::Mat &g, double x, double y)
 
 struct Scratch {
 	cv::Mat gray, bin, profile, spectrum;
+	cv::Mat ray_profiles, ray_spectra; // rays x N: each ray's own profile, for the agreement test
 	std::vector<std::vector<cv::Point>> contours;
 	std::vector<std::pair<int, int>> order; // (bounding box area, contour)
 	std::vector<cv::Point> inliers;
@@ -214,6 +215,29 @@ bool decode(const cv::Mat &g, const Ellipse &e, const Rays &rays, const FourierT
 			return false;
 	}
 	const double gain = 255.0 / contrast;
+	// The blur: the mean profile across the border's outer edge, from mid-ring to mid-margin,
+	// and the distance over which it rises from 25 % to 75 % of the contrast.
+	double blur_sigma_px = 0;
+	{
+		constexpr int kE = 24;
+		double rho25 = -1, rho75 = -1, prev_v = 0, prev_rho = 0;
+		for (int i = 0; i <= kE; i++) {
+			const double rho = rho_ring + (rho_margin - rho_ring) * i / kE;
+			const double v = (ring_mean(g, e, rays, rho) - black) / contrast;
+			if (i) {
+				if (rho25 < 0 && v >= 0.25 && prev_v < 0.25)
+					rho25 = prev_rho + (rho - prev_rho) * (0.25 - prev_v) / (v - prev_v);
+				if (rho75 < 0 && v >= 0.75 && prev_v < 0.75)
+					rho75 = prev_rho + (rho - prev_rho) * (0.75 - prev_v) / (v - prev_v);
+			}
+			prev_v = v;
+			prev_rho = rho;
+		}
+		// No clean rise inside the window: as blurred as the window is wide.
+		const double width = rho25 >= 0 && rho75 > rho25 ? rho75 - rho25 : rho_margin - rho_ring;
+		blur_sigma_px = width * std::min(e.a, e.b) / 1.349;
+	}
+	d.blur_sigma_px = blur_sigma_px;
 
 	// Perspective: the image of a circle of radius rho is an ellipse whose centre moves away
 	// from the outer border's by about (1 - rho^2) * delta, delta the shift of the tag's true
@@ -261,14 +285,24 @@ bool decode(const cv::Mat &g, const Ellipse &e, const Rays &rays, const FourierT
 		dx = bx;
 		dy = by;
 	}
-	Ellipse ec = e;
 	double *prof = s.profile.ptr<double>(0);
+	s.ray_profiles.create(rays.n, N, CV_64F);
 	for (int i = 0; i < N; i++) {
 		const double rho = rho_data * i / N, w = 1.0 - rho * rho;
-		ec.cx = e.cx + w * dx;
-		ec.cy = e.cy + w * dy;
-		prof[i] = (ring_mean(g, ec, rays, rho) - black) * gain;
+		const double cx = e.cx + w * dx, cy = e.cy + w * dy;
+		double sum = 0;
+		for (int j = 0; j < rays.n; j++) {
+			const double pa = rho * e.a * rays.c[j], qb = rho * e.b * rays.s[j];
+			const double v = (sample(g, cx + pa * e.ux + qb * e.vx, cy + pa * e.uy + qb * e.vy) - black) * gain;
+			s.ray_profiles.at<double>(j, i) = v;
+			sum += v;
+		}
+		prof[i] = sum / rays.n;
 	}
+	// Each ray's own spectrum: where the rays disagree (strong perspective close up, the tag
+	// not flat), averaging them cancels a 1 bit's band, which would then read as a confident 0;
+	// the rays' own amplitudes still show it.
+	cv::dft(s.ray_profiles, s.ray_spectra, cv::DFT_ROWS);
 	d.centre = cv::Point2f(float(e.cx + dx), float(e.cy + dy));
 	cv::dft(s.profile, s.spectrum); // CCS packed: Re0, Re1, Im1, ..., Re(N/2)
 	const double *X = s.spectrum.ptr<double>(0);
@@ -291,10 +325,23 @@ bool decode(const cv::Mat &g, const Ellipse &e, const Rays &rays, const FourierT
 		const int f = band_of(k);
 		const double amp = 2.0 * std::hypot(X[2 * f - 1], X[2 * f]) / N;
 		FourierTagBit &b = d.bits[k];
-		b.amplitude = amp / a1;
+		const double nu = f / data_radius_px; // cycles per px along the minor axis
+		const double band_gain = std::exp(-2.0 * kPi * kPi * blur_sigma_px * blur_sigma_px * nu * nu);
+		b.amplitude = amp / a1 / std::max(band_gain, 1e-3);
 		b.value = b.amplitude > 0.5;
-		const bool resolvable =
-		    ring_px >= p.min_ring_px && data_radius_px / f >= p.min_period_px;
+		double inc = 0; // the rays' mean amplitude of the band, likewise scaled
+		for (int j = 0; j < rays.n; j++) {
+			const double *R = s.ray_spectra.ptr<double>(j);
+			inc += 2.0 * std::hypot(R[2 * f - 1], R[2 * f]) / N;
+		}
+		b.ray_amplitude = inc / rays.n / a1 / std::max(band_gain, 1e-3);
+		// A 0 is known only if the rays agree: each finds the band (nearly) empty, or their
+		// mean keeps most of what each finds (a small tag's bands leak into each other, but
+		// alike on every ray).
+		const bool rays_agree = b.value || b.ray_amplitude < p.max_ray_amplitude_zero ||
+					b.amplitude >= p.min_ray_coherence * b.ray_amplitude;
+		const bool resolvable = ring_px >= p.min_ring_px && data_radius_px / f >= p.min_period_px &&
+					band_gain >= p.min_band_gain && rays_agree;
 		b.confidence = resolvable ? std::min(1.0, std::fabs(b.amplitude - 0.5) / 0.5) : 0.0;
 		b.known = resolvable && b.confidence >= p.min_confidence;
 		if (run && b.known) {

@@ -47,6 +47,22 @@ struct FourierTagDetectParams {
 	double min_ring_px = 2.25;
 	// A bit is known only if its confidence (see FourierTagBit) is at least this.
 	double min_confidence = 0.25;
+	// tunable: the blur rule.  The decoder measures the blur from the border's outer edge (a
+	// black-to-white step: its 25-75 % rise is 1.35 sigma) and with it the attenuation that a
+	// Gaussian of that sigma gives each band, exp(-2 pi^2 sigma^2 (f / R)^2); each band's
+	// amplitude is divided by its attenuation, and a band attenuated below min_band_gain is
+	// unknown (defocus, motion blur and turbid water take the high bands, and a weakened 1 bit
+	// would read as a confident 0).
+	double min_band_gain = 0.6;
+	// tunable: the agreement rule.  A band whose mean over the rays is below a 1 bit's half
+	// (a 0) is known only if the rays agree: each ray's own amplitude of it, averaged, is
+	// below max_ray_amplitude_zero, or the mean keeps at least min_ray_coherence of it.  Rays
+	// that disagree (strong perspective close up, a bent card) cancel a 1 bit in their mean:
+	// such 1 bits measured 0.05-0.32 with their rays at 0.28-0.49 (coherence at most 0.68),
+	// where a flat tag's 0 bits measure 0.04, and a 24 px tag's leak 0.28 alike on every ray
+	// (fourier_tag_test's close-up warps; without the rule, 23 wrong bits at the strongest).
+	double max_ray_amplitude_zero = 0.25;
+	double min_ray_coherence = 0.8;
 	// Border checks: the margin brighter than the ring by at least min_border_contrast grey
 	// levels on average and half that on every ray; a quarter and three quarters of the way
 	// across the ring and the margin, their levels within max_border_ripple of the contrast.
@@ -80,12 +96,16 @@ struct FourierTagBit {
 	// |amplitude - threshold| / threshold, clipped to [0, 1], where the threshold is half the
 	// encoded amplitude of a 1 bit; 0 for a band beyond the resolution rule.
 	double confidence = 0;
-	// Measured amplitude of the band relative to a 1 bit's encoded amplitude (1 = a clean 1
-	// bit).
+	// Measured amplitude of the band, divided by the attenuation the measured blur gives it,
+	// relative to a 1 bit's encoded amplitude (1 = a clean 1 bit); and the same of each ray's
+	// own profile, averaged over the rays (about the same as amplitude when the rays agree,
+	// more when they do not).
 	double amplitude = 0;
+	double ray_amplitude = 0;
 };
 
 struct FourierTagDetection {
+	double blur_sigma_px = 0; // the blur measured at the border's outer edge (px)
 	cv::Point2f centre; // the tag's centre (px), corrected for perspective (not the ellipse's)
 	cv::RotatedRect ellipse;   // the locating border's outer edge (full axes, px)
 	double radius_px = 0;	   // border outer radius: mean semi-axis (px)

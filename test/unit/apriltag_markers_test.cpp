@@ -67,7 +67,7 @@ TEST(AprilTagMarkers, EveryTokenTagIsFoundWithItsIdAndCornersAtEveryQuarterTurn)
 		EXPECT_EQ(d[0].id, e.first.id);
 		EXPECT_EQ(d[0].bit_errors, 0);
 		for (int i = 0; i < 4; i++)
-			EXPECT_LT(cv::norm(d[0].corners[i] - t[i]), 1.0)
+			EXPECT_LT(cv::norm(d[0].corners[i] - t[i]), 0.25)
 				<< "tag " << e.first.id << " corner " << i << " at " << d[0].corners[i] << ", truth " << t[i];
 		EXPECT_NEAR(d[0].side_px, 8 * 16, 1.5);
 		EXPECT_GT(d[0].edge_contrast, 100);
@@ -156,7 +156,7 @@ TEST(AprilTagMarkers, BadImagesGiveNothing)
 	cv::Mat roi = img(cv::Rect(100, 50, 400, 300));
 	auto d = m.detect(roi);
 	ASSERT_EQ(d.size(), 1u);
-	EXPECT_LT(cv::norm(d[0].corners[0] - (t[0] - cv::Point2f(100, 50))), 1.0);
+	EXPECT_LT(cv::norm(d[0].corners[0] - (t[0] - cv::Point2f(100, 50))), 0.25);
 	cv::cvtColor(img, bgr, cv::COLOR_GRAY2BGR);
 	EXPECT_EQ(m.detect(bgr).size(), 1u);
 	EXPECT_TRUE(m.render(-1, 100).empty());

@@ -5,6 +5,8 @@
 // tag in a cluttered, warped, noisy JPEG frame, and bad input.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -213,6 +215,80 @@ TEST(FourierTag, FoundInClutteredWarpedJpegFrame)
 	ASSERT_EQ(dc.size(), 1u);
 	EXPECT_EQ(dc[0].payload, d[0].payload);
 	EXPECT_EQ(dc[0].known_bits, d[0].known_bits);
+}
+
+// Blur takes the high bands.  A 160 px tag (all 8 bits known when sharp) blurred by sigma 1 to
+// 3 px: the decoder measures the blur at the border's edge, divides each band by the
+// attenuation it expects and leaves the bands it cannot trust unknown, so that no known bit is
+// wrong.  Before the blur rule, a 1 bit weakened to 0.1-0.35 of its amplitude read as a
+// confident 0 (the water sweep's defocus and motion rows).
+TEST(FourierTag, BlurLeavesBitsUnknownNeverWrong)
+{
+	cv::RNG rng(11);
+	int total_known_sharp = 0;
+	for (double sigma : {0.0, 1.0, 2.0, 3.0}) {
+		int wrong = 0, known = 0, found = 0;
+		double sigma_err = 0;
+		for (int i = 0; i < 32; i++) {
+			const uint8_t payload = (uint8_t)(i * 37 + 11);
+			cv::Mat img = small_tag(fourier_tag_render(payload, 640), 160, rng);
+			if (sigma > 0)
+				cv::GaussianBlur(img, img, cv::Size(0, 0), sigma);
+			auto d = fourier_tag_detect(img);
+			if (d.size() != 1)
+				continue;
+			found++;
+			wrong += wrong_bits(d[0], payload);
+			known += d[0].known_bits;
+			// The measured blur: the render's own (pixel integration and sigma 0.5) and
+			// this one's, in quadrature.
+			sigma_err = std::max(sigma_err, std::fabs(d[0].blur_sigma_px - std::hypot(sigma, 0.7)));
+		}
+		std::printf("blur %.1f px: %d/32 found, mean known %.2f, wrong %d, blur error <= %.2f px\n", sigma, found,
+			    found ? (double)known / found : 0, wrong, sigma_err);
+		EXPECT_EQ(found, 32) << "blur " << sigma;
+		EXPECT_EQ(wrong, 0) << "blur " << sigma;
+		EXPECT_LT(sigma_err, 0.6) << "blur " << sigma;
+		if (sigma == 0) {
+			total_known_sharp = known;
+			EXPECT_EQ(known, 32 * 8);
+		} else {
+			EXPECT_LT(known, total_known_sharp) << "blur " << sigma << " must cost bits";
+		}
+		if (sigma == 1.0) {
+			EXPECT_GE(known, 32 * 3) << "the high bits survive a 1 px blur";
+		}
+	}
+}
+
+// Close up under strong perspective the rays disagree: their mean cancels a 1 bit's band.  The
+// agreement rule keeps such a band unknown instead of a confident 0.
+TEST(FourierTag, StrongPerspectiveCloseUpGivesNoWrongBit)
+{
+	cv::RNG rng(5);
+	int wrong = 0, found = 0;
+	for (int i = 0; i < 24; i++) {
+		const uint8_t payload = (uint8_t)(i * 53 + 7);
+		cv::Mat tag = fourier_tag_render(payload, 400);
+		// A square card seen from near: one side much nearer than the other (its far
+		// edge 0.55-0.65 of its near edge).
+		const float w = (float)tag.cols;
+		std::array<cv::Point2f, 4> src = {cv::Point2f(0, 0), cv::Point2f(w, 0), cv::Point2f(w, w), cv::Point2f(0, w)};
+		const float sq = 0.55f + 0.1f * (float)rng.uniform(0.0, 1.0);
+		std::array<cv::Point2f, 4> dst = {cv::Point2f(100, 100), cv::Point2f(420, 100 + 160 * (1 - sq)),
+						  cv::Point2f(420, 420 - 160 * (1 - sq)), cv::Point2f(100, 420)};
+		cv::Mat h = cv::getPerspectiveTransform(src.data(), dst.data()), img;
+		cv::warpPerspective(tag, img, h, cv::Size(520, 520), cv::INTER_AREA, cv::BORDER_CONSTANT, cv::Scalar(255));
+		cv::GaussianBlur(img, img, cv::Size(0, 0), 0.5);
+		auto d = fourier_tag_detect(img);
+		if (d.empty())
+			continue;
+		found++;
+		wrong += wrong_bits(d[0], payload);
+	}
+	std::printf("strong perspective: %d/24 found, %d wrong known bits\n", found, wrong);
+	EXPECT_GE(found, 12);
+	EXPECT_EQ(wrong, 0);
 }
 
 TEST(FourierTag, BadInputGivesNoDetection)
