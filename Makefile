@@ -144,7 +144,7 @@ $(BIN)/divebuddy-tags: $(call obj,vision/tags/tags_main.cpp) $(LIB_VISION) $(LIB
 	@echo "  LD      $@"
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
 
-PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(if $(wildcard vision/tags/tags_main.cpp),$(TAGS)) $(TOOLS)
+PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(TAGS) $(TOOLS)
 
 # ---- tests: one GoogleTest binary per folder of test/, every *_test.cpp in it ----------------
 TEST_DIRS := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard test/*/*_test.cpp)))))
