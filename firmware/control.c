@@ -31,6 +31,9 @@
 #define LEAK_UNREADABLE_TICKS 100
 /* tunable: time at the surface before a critical battery disarms. */
 #define SURFACED_DISARM_S 2.0
+/* tunable: at most one console line per this time about refused operator lines from the vision
+ * stack (each is counted); a broken vision stack must not flood the console and STATUSTEXT. */
+#define WIRE_REFUSED_REPORT_US 5000000u
 /* tunable: the battery failsafes judge the pack's voltage low-passed over this time constant:
  * each flipper stroke sags it for a moment, which says nothing about the charge. */
 #define BATTERY_TAU_S 1.0
@@ -921,6 +924,23 @@ static bool for_us(const struct control *c, uint8_t sys, uint8_t comp)
 	return (sys == 0 || sys == c->mav.sysid) && (comp == 0 || comp == c->mav.compid);
 }
 
+/* A refused operator line: counted by the caller; said at most every WIRE_REFUSED_REPORT_US, with
+ * the count so far, so a flood costs the loop no more than the check. */
+static void wire_refused(struct control *c, enum operator_wire_verdict v)
+{
+	if (c->wire_refused_told && c->now_us - c->wire_refused_told_us < WIRE_REFUSED_REPORT_US)
+		return;
+	c->wire_refused_told = true;
+	c->wire_refused_told_us = c->now_us;
+	uint64_t total = 0;
+	for (unsigned i = OPERATOR_WIRE_OK + 1; i < OPERATOR_WIRE_VERDICTS; i++)
+		total += c->count.operator_wire[i];
+	char line[OPERATOR_TEXT_MAX + 1];
+	snprintf(line, sizeof line, "vision text refused: %s (%llu)", operator_wire_verdict_name(v),
+		 (unsigned long long)total);
+	statustext(c, MAV_SEVERITY_WARNING, line);
+}
+
 /* Answer a refused request: the ACK (when it was a command) and the reason in words. */
 static void refuse(struct control *c, const mavlink_message_t *msg, int command, const char *what,
 		   const char *why)
@@ -1085,9 +1105,19 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 	}
 	case MAVLINK_MSG_ID_DIVEBUDDY_OPERATOR_TEXT: {
 		mavlink_divebuddy_operator_text_t ot;
-		mavlink_msg_divebuddy_operator_text_decode(msg, &ot);
-		if (!for_us(c, ot.target_system, ot.target_component) || ot.kind > OPERATOR_CLEAR)
+		mavlink_msg_divebuddy_operator_text_decode(msg, &ot); /* copies at most the message */
+		if (!for_us(c, ot.target_system, ot.target_component))
 			break;
+		/* MAVLink 2 trims trailing zeros, so a short payload is normal (the decoder fills
+		 * zeros back in); a longer one is not this dialect's message. */
+		enum operator_wire_verdict v = msg->len > MAVLINK_MSG_ID_DIVEBUDDY_OPERATOR_TEXT_LEN
+						       ? OPERATOR_WIRE_BAD_LENGTH
+						       : operator_wire_check(ot.kind, ot.text, sizeof ot.text);
+		c->count.operator_wire[v]++;
+		if (v != OPERATOR_WIRE_OK) {
+			wire_refused(c, v);
+			break;
+		}
 		char text[sizeof ot.text + 1];
 		memcpy(text, ot.text, sizeof ot.text);
 		text[sizeof ot.text] = '\0';

@@ -41,6 +41,9 @@ struct control_counters {
 	uint64_t power_errors;     /* battery monitor: read errors (-ENODEV: none fitted) */
 	uint64_t link_dropped_tx;
 	uint64_t commands_refused;
+	/* DIVEBUDDY_OPERATOR_TEXT lines from the vision stack refused (operator_wire_check), by
+	 * verdict; [OPERATOR_WIRE_OK] counts the lines shown */
+	uint64_t operator_wire[OPERATOR_WIRE_VERDICTS];
 };
 
 /* The five efforts the autopilot asks of the gait, each in [-1, 1].  Body FRD / NED
@@ -139,6 +142,8 @@ struct control {
 	/* operator feedback: console, OLED, STATUSTEXT */
 	struct operator_feed op;
 	uint8_t fb[HAL_DISPLAY_FB_BYTES];
+	uint64_t wire_refused_told_us; /* when a refused vision line was last reported */
+	bool wire_refused_told;
 	/* job scheduling: period of each job in ticks; timing of each (ns, from the real clock) */
 	uint32_t job_period[16];
 	uint32_t job_countdown[16];     /* ticks until each job runs next */

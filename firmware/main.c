@@ -134,6 +134,8 @@ static void usage(FILE *f)
 		"  -k, --key FILE        MAVLink signing key (overrides [link] key_file)\n"
 		"      --blackbox PATH   black box: a folder (one file per run, named by its start\n"
 		"                        time) or a new file (overrides [blackbox] path)\n"
+		"      --oled-png FILE   host and fake backends: at exit, save the OLED's last frame\n"
+		"                        as a PNG (4x, lit pixels white)\n"
 		"      --allow-unsigned  development only: accept unsigned MAVLink\n"
 		"  -q, --quiet           no start-up and shutdown lines on stderr\n"
 		"  -h, --help            this text\n"
@@ -147,7 +149,7 @@ int main(int argc, char **argv)
 	const char *config_path = "config/control.ini", *robot_path = "config/aqua.ini";
 	const char *backend = NULL, *sim_socket = NULL, *key_file = NULL;
 	const char *udp_bind = NULL, *udp_peer = NULL, *stats_json = NULL, *bb_path = NULL;
-	const char *hardware = NULL;
+	const char *hardware = NULL, *oled_png = NULL;
 	bool allow_unsigned = false, quiet = false;
 	long rt_priority = LONG_MIN, rt_cpu = LONG_MIN;
 	double run_for_s = 0;
@@ -160,6 +162,7 @@ int main(int argc, char **argv)
 		{"rt-priority", required_argument, 0, 'R'}, {"cpu", required_argument, 0, 'C'},
 		{"run-for", required_argument, 0, 'T'}, {"stats-json", required_argument, 0, 'J'},
 		{"blackbox", required_argument, 0, 'B'}, {"hardware", required_argument, 0, 'H'},
+		{"oled-png", required_argument, 0, 'O'},
 		{0, 0, 0, 0},
 	};
 	int o;
@@ -178,6 +181,7 @@ int main(int argc, char **argv)
 		case 'J': stats_json = optarg; break;
 		case 'B': bb_path = optarg; break;
 		case 'H': hardware = optarg; break;
+		case 'O': oled_png = optarg; break;
 		case 'R':
 			if (parse_long(optarg, 0, 99, &rt_priority))
 				return bad_value("--rt-priority", optarg, "0..99");
@@ -241,6 +245,11 @@ int main(int argc, char **argv)
 	bool host = !strcmp(cfg.backend, "host"), linux_board = !strcmp(cfg.backend, "linux");
 	if ((udp_bind || udp_peer) && !host && !linux_board) {
 		fprintf(stderr, "divebuddy-control: --udp-port and --udp-peer need --backend host or linux\n");
+		return 2;
+	}
+	if (oled_png && !host && strcmp(cfg.backend, "fake")) {
+		fprintf(stderr, "divebuddy-control: --oled-png needs --backend host or fake (the simulator "
+				"saves the sim backend's OLED in its run folder)\n");
 		return 2;
 	}
 	if (hardware && !linux_board) {
@@ -384,6 +393,14 @@ int main(int argc, char **argv)
 		if (blackbox_close(&bb))
 			fprintf(stderr, "divebuddy-control: black box: closing failed (records may be missing)\n");
 	}
+	if (oled_png) {
+		struct hal_fake *f = host ? hal_host_fake(&board) : hal_fake_of(&board);
+		rc = f ? hal_fake_display_save_png(f, oled_png) : -ENODEV;
+		if (rc) {
+			fprintf(stderr, "divebuddy-control: --oled-png %s: %s\n", oled_png, strerror(-rc));
+			exit_code = 1;
+		}
+	}
 	if (stats_json) {
 		rc = write_stats_json(stats_json, cfg.backend, &loop, &rtr, rt_applies, cfg.rt_cpu, &ctl, &board);
 		if (rc) {
@@ -408,6 +425,13 @@ int main(int argc, char **argv)
 				u.port, (unsigned long long)u.rx_datagrams, (unsigned long long)u.rx_dropped,
 				(unsigned long long)u.rx_truncated, (unsigned long long)u.tx_datagrams,
 				(unsigned long long)u.tx_dropped);
+	}
+	if (!quiet) {
+		uint64_t refused = 0;
+		for (unsigned i = OPERATOR_WIRE_OK + 1; i < OPERATOR_WIRE_VERDICTS; i++)
+			refused += ctl.count.operator_wire[i];
+		fprintf(stderr, "divebuddy-control: operator lines from the vision stack: %llu shown, %llu refused\n",
+			(unsigned long long)ctl.count.operator_wire[OPERATOR_WIRE_OK], (unsigned long long)refused);
 	}
 	if (!quiet)
 		fprintf(stderr,

@@ -170,6 +170,45 @@ void operator_invalidate(struct operator_feed *o)
 	o->dirty = true;
 }
 
+/* ---- lines from the wire ------------------------------------------------------------------- */
+
+enum operator_wire_verdict operator_wire_check(unsigned kind, const char *field, size_t field_len)
+{
+	if (kind >= OPERATOR_KIND_COUNT)
+		return OPERATOR_WIRE_BAD_KIND;
+	size_t n = 0;
+	while (n < field_len && field[n]) {
+		unsigned char ch = (unsigned char)field[n];
+		if (ch < 0x20 || ch >= 0x7f)
+			return OPERATOR_WIRE_BAD_TEXT;
+		n++;
+	}
+	/* MAVLink pads a char field with zeros: bytes after the NUL mean a sender that is not ours,
+	 * or a corrupted buffer behind a valid CRC. */
+	for (size_t i = n; i < field_len; i++)
+		if (field[i])
+			return OPERATOR_WIRE_BAD_TEXT;
+	if (!n && (kind == OPERATOR_INFO || kind == OPERATOR_TOKEN || kind == OPERATOR_PROGRAM))
+		return OPERATOR_WIRE_EMPTY;
+	if (kind == OPERATOR_TOKEN) {
+		if (field[0] == ' ' || field[n - 1] == ' ')
+			return OPERATOR_WIRE_BAD_TOKEN;
+		for (size_t i = 1; i < n; i++)
+			if (field[i] == ' ' && field[i - 1] == ' ')
+				return OPERATOR_WIRE_BAD_TOKEN;
+	}
+	return OPERATOR_WIRE_OK;
+}
+
+const char *operator_wire_verdict_name(enum operator_wire_verdict v)
+{
+	static const char *const names[OPERATOR_WIRE_VERDICTS] = {
+	    [OPERATOR_WIRE_OK] = "ok",		   [OPERATOR_WIRE_BAD_LENGTH] = "bad length",
+	    [OPERATOR_WIRE_BAD_KIND] = "bad kind", [OPERATOR_WIRE_BAD_TEXT] = "bad text",
+	    [OPERATOR_WIRE_EMPTY] = "empty",	   [OPERATOR_WIRE_BAD_TOKEN] = "bad token"};
+	return (unsigned)v < OPERATOR_WIRE_VERDICTS ? names[v] : "?";
+}
+
 /* ---- layout -------------------------------------------------------------------------------- */
 
 /*

@@ -137,6 +137,35 @@ void operator_status(struct operator_feed *o, const char *mode, double depth_m, 
 bool operator_render_due(struct operator_feed *o, uint64_t now_us);
 void operator_invalidate(struct operator_feed *o);
 
+/*
+ * Lines from the vision stack (DIVEBUDDY_OPERATOR_TEXT: the camera pipeline's accepted tokens,
+ * the mission's say) are checked before anything is shown: the vision stack may be broken or
+ * not ours, and the diver must never see a garbled acknowledgement.  What a line can be refused
+ * for, OPERATOR_WIRE_OK when it is fine.
+ */
+enum operator_wire_verdict {
+	OPERATOR_WIRE_OK = 0,
+	OPERATOR_WIRE_BAD_LENGTH, /* payload longer than the message (another dialect); the caller
+	                             checks this one, it has the frame */
+	OPERATOR_WIRE_BAD_KIND,   /* kind not a DIVEBUDDY_OPERATOR_KIND */
+	OPERATOR_WIRE_BAD_TEXT,   /* a byte that is not printable ASCII before the end of the text
+	                             (control bytes, DEL, anything >= 0x80: UTF-8 or garbage), or a
+	                             non-zero byte after its terminating NUL */
+	OPERATOR_WIRE_EMPTY,      /* INFO, TOKEN or PROGRAM without text: nothing to acknowledge */
+	OPERATOR_WIRE_BAD_TOKEN,  /* TOKEN text with a leading, trailing or doubled space: the
+	                             token stream is split at single spaces */
+	OPERATOR_WIRE_VERDICTS
+};
+
+/*
+ * Check a line from the wire: kind as received, field the text field of field_len bytes
+ * (OPERATOR_TEXT_MAX for DIVEBUDDY_OPERATOR_TEXT: NUL-terminated, or not when full).  Pure,
+ * bounded by field_len; allocation-free.
+ */
+enum operator_wire_verdict operator_wire_check(unsigned kind, const char *field, size_t field_len);
+/* "bad length", "bad kind", "bad text", "empty", "bad token"; "ok" and "?" otherwise. */
+const char *operator_wire_verdict_name(enum operator_wire_verdict v);
+
 /* Lay out the whole frame (HAL_DISPLAY_FB_BYTES, overwritten).  Pure: reads o, writes fb. */
 void operator_render(const struct operator_feed *o, uint8_t fb[HAL_DISPLAY_FB_BYTES]);
 

@@ -3,9 +3,11 @@
  * where a board is composed from more than one backend's devices (the host board; the linux
  * board, composed from config/hardware.ini, is hal/linux/board_linux.c). */
 #include <errno.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "hal_backends.h"
 #include "linux/linux.h"
@@ -17,7 +19,47 @@ struct host_board {
 	struct hal_fake *fake;
 	struct linux_clock clock;
 	struct udp_link link;
+	uint64_t console_dropped; /* lines standard output could not take at once */
 };
+
+/*
+ * The host board's operator console is the process's standard output: on a PC that is the
+ * terminal (or a test's log), where a developer expects the robot's console.  Never blocks: the
+ * line goes out only when poll says the output takes it now (a pipe with PIPE_BUF bytes free, a
+ * terminal's queue with room: a line of at most HAL_CONSOLE_LINE_MAX + 1 bytes then goes in one
+ * write), else it is dropped and counted.  Input stays the fake's (hal_fake_console_push).
+ */
+static int host_console_write(struct hal_console *con, const char *line)
+{
+	struct host_board *h = con->priv;
+	char buf[HAL_CONSOLE_LINE_MAX + 2];
+	size_t n = strnlen(line, HAL_CONSOLE_LINE_MAX);
+	memcpy(buf, line, n);
+	buf[n++] = '\n';
+	struct pollfd p = {.fd = STDOUT_FILENO, .events = POLLOUT};
+	if (poll(&p, 1, 0) != 1 || !(p.revents & POLLOUT) || write(STDOUT_FILENO, buf, n) != (ssize_t)n) {
+		h->console_dropped++;
+		return -EAGAIN;
+	}
+	return 0;
+}
+
+static int host_console_read(struct hal_console *con, char *buf, size_t cap)
+{
+	struct host_board *h = con->priv;
+	return hal_console_read_line(&h->fake_board.console, buf, cap);
+}
+
+static void host_board_report(const struct hal_board *b, char *buf, size_t len)
+{
+	const struct host_board *h = b->priv;
+	if (h->console_dropped)
+		snprintf(buf, len, "console (stdout): %llu line(s) dropped, the output was not ready",
+			 (unsigned long long)h->console_dropped);
+}
+
+static const struct hal_console_ops host_console_ops = {.write_line = host_console_write,
+							.read_line = host_console_read};
 
 /* A level robot at rest 1 m deep in fresh water, with a fresh sample every tick.  The samples
  * carry a little deterministic noise: the control stack (rightly) takes bit-identical samples
@@ -79,6 +121,8 @@ int hal_host_open_udp(const struct hal_board_config *cfg, const struct hal_udp_c
 	*b = h->fake_board;
 	b->clock = (struct hal_clock){&linux_clock_ops, &h->clock};
 	b->link = (struct hal_link){&udp_link_ops, &h->link};
+	b->console = (struct hal_console){&host_console_ops, h};
+	b->report = host_board_report;
 	b->close = host_board_close;
 	b->priv = h;
 	return 0;

@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 //
-// divebuddy-vision: the vision stack's process.  No camera yet: it flies a scripted mission by
-// MAVLink, in lockstep with the simulator (--lockstep) or against a live control stack (--target).
+// divebuddy-vision: the vision stack's process.  Two modes:
+//   camera mode (--camera or [camera] source): frames -> fiducials -> tokens (vision/pipeline.h);
+//     each accepted token is printed and, with --target, sent to the control stack, which
+//     acknowledges it to the diver (OLED) and the operator (console);
+//   mission mode (--mission): a scripted mission flown by MAVLink, in lockstep with the simulator
+//     (--lockstep) or against a live control stack (--target).
 #include <arpa/inet.h>
 #include <cerrno>
 #include <cmath>
@@ -10,13 +14,24 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <fcntl.h>
 #include <getopt.h>
+#include <memory>
+#include <stdexcept>
 #include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <opencv2/highgui.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "db_mav.h"
+#include "frame_source.h"
 #include "link.h"
 #include "lockstep_client.h"
 #include "mission.h"
+#include "pipeline.h"
 
 namespace {
 
@@ -25,23 +40,62 @@ using namespace db::vision;
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
+// tunable: how long a source may deliver nothing before it is reported (a camera reconnecting)
+constexpr uint64_t kNoFrameReportUs = 2000000;
+// tunable: how often a source that failed is opened again while the link is kept up
+constexpr uint64_t kReopenUs = 2000000;
+// tunable: a FrameSource::read waits at most this long, so heartbeats and signals are served
+constexpr int kReadTimeoutMs = 100;
+// tunable: --record's rate when the source does not say (an image sequence's default)
+constexpr double kRecordDefaultFps = 15;
+
 void usage(FILE *f)
 {
 	std::fprintf(f,
-		"usage: divebuddy-vision --mission FILE (--lockstep SOCKET | --target HOST:PORT) [options]\n"
-		"The divebuddy vision stack.  This version has no camera: it flies a scripted mission\n"
-		"(config/missions/*.mission) over MAVLink 2.\n"
+		"usage: divebuddy-vision --camera SOURCE [--target HOST:PORT | --no-link] [options]\n"
+		"       divebuddy-vision --config FILE [options]\n"
+		"       divebuddy-vision --mission FILE (--lockstep SOCKET | --target HOST:PORT) [options]\n"
+		"The divebuddy vision stack.  Camera mode reads RoboChat cards: each frame's fiducials\n"
+		"(ArUco, AprilTag, Fourier tags) through the token map and the debouncer; each accepted\n"
+		"token is printed on stdout (\"token: PLUS (aruco 12, quality 0.87)\") and, with --target,\n"
+		"sent to the control stack (DIVEBUDDY_OPERATOR_TEXT, kind TOKEN), which shows it on the OLED\n"
+		"and its console.  Mission mode flies a scripted mission (config/missions/*.mission).\n"
 		"\n"
-		"  -m, --mission FILE      the mission to fly; required\n"
+		"Camera mode (command-line flags override the config file):\n"
+		"  -c, --config FILE       configuration (config/vision.ini): [camera] [fiducials] [tokens]\n"
+		"  -C, --camera SOURCE     v4l2:/dev/videoN | file:VIDEO | images:GLOB or FOLDER | sim:/RING\n"
+		"                          ([camera] source)\n"
+		"      --families LIST     aruco[:DICT] apriltag[:FAMILY] fourier, or all ([fiducials]\n"
+		"                          families; default all three)\n"
+		"      --tokens FILE       the token map ([tokens] map; default config/tokens.ini)\n"
+		"      --stable-frames N   frames in a row before a token counts ([tokens]; default 5)\n"
+		"      --gone-frames N     frames without it before it counts again ([tokens]; default 5)\n"
+		"      --fps F             rate to ask a camera for; an image sequence's rate ([camera] fps)\n"
+		"      --loop              files and image sequences start again at the end ([camera] loop)\n"
+		"      --no-link           no control stack: tokens are only printed (the default without\n"
+		"                          --target)\n"
+		"      --show              a live window: markers, ids, tokens, quality, the last token,\n"
+		"                          fps ('q' or Esc stops); without a display it says so and runs\n"
+		"                          headless\n"
+		"      --record FILE       write the annotated video (MJPG; FILE.avi) at the source's rate\n"
+		"\n"
+		"Mission mode:\n"
+		"  -m, --mission FILE      the mission to fly\n"
 		"  -L, --lockstep SOCKET   run in lockstep with divebuddy-sim on this socket\n"
-		"  -t, --target HOST:PORT  the control stack's MAVLink UDP port (free-running mode)\n"
-		"  -p, --port PORT         our UDP port in free-running mode (default 14551)\n"
-		"  -P, --period S          step period in free-running mode (default 0.1)\n"
+		"  -P, --period S          step period with --target (default 0.1)\n"
+		"\n"
+		"The link (both modes):\n"
+		"  -t, --target HOST:PORT  the control stack's MAVLink UDP port (free-running)\n"
+		"  -p, --port PORT         our UDP port, where telemetry comes (default 14551)\n"
 		"  -k, --key FILE          MAVLink signing key (divebuddy-keygen)\n"
 		"      --allow-unsigned    development only: no signing\n"
 		"  -h, --help              this text\n"
 		"\n"
-		"Exit status: 0 the mission completed, 1 it failed, 2 usage or configuration error.\n");
+		"Exit status: camera mode 0 when the source ended (a file or image sequence) or a signal\n"
+		"stopped it, 1 on a runtime failure (the source failed and there is no link to keep up, the\n"
+		"link or the recording failed); mission mode 0 the mission completed, 1 it failed; both 2 on\n"
+		"a usage or configuration error (a bad flag or config key, a token map, camera or --record\n"
+		"file that cannot be opened).\n");
 }
 
 int bad_usage(const std::string &msg)
@@ -51,6 +105,12 @@ int bad_usage(const std::string &msg)
 	return 2;
 }
 
+int fail(int code, const std::string &msg)
+{
+	std::fprintf(stderr, "divebuddy-vision: %s\n", msg.c_str());
+	return code;
+}
+
 bool parse_port(const char *s, uint16_t &out)
 {
 	char *end;
@@ -58,6 +118,16 @@ bool parse_port(const char *s, uint16_t &out)
 	if (end == s || *end || v < 0 || v > 65535)
 		return false;
 	out = (uint16_t)v;
+	return true;
+}
+
+bool parse_count(const char *s, int &out)
+{
+	char *end;
+	long v = std::strtol(s, &end, 10);
+	if (end == s || *end || v < 1 || v > 1000)
+		return false;
+	out = (int)v;
 	return true;
 }
 
@@ -74,6 +144,52 @@ uint64_t mono_now_us()
 	clock_gettime(CLOCK_MONOTONIC, &ts);
 	return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000;
 }
+
+struct Options {
+	// mission mode
+	std::string mission_path, lockstep;
+	double period_s = 0.1;
+	bool period_given = false;
+	// camera mode
+	std::string config_path, camera, families, tokens, record;
+	int stable_frames = 0, gone_frames = 0; // 0: not given
+	double fps = -1;                        // < 0: not given
+	bool loop = false, no_link = false, show = false;
+	// the link
+	std::string target, key_file;
+	uint16_t port = 14551;
+	bool allow_unsigned = false;
+};
+
+// --key or --allow-unsigned into key/keyp; 0, or the exit status.
+int load_key(const Options &o, uint8_t key[DB_MAV_KEY_BYTES], const uint8_t *&keyp)
+{
+	keyp = nullptr;
+	if (!o.key_file.empty()) {
+		char kerr[DB_MAV_ERR_LEN];
+		if (db_mav_key_load(o.key_file.c_str(), key, kerr))
+			return fail(2, kerr);
+		keyp = key;
+	} else if (!o.allow_unsigned) {
+		return bad_usage("no MAVLink signing key: pass --key FILE (divebuddy-keygen FILE), or "
+				 "--allow-unsigned for development");
+	}
+	return 0;
+}
+
+// --target HOST:PORT; 0, or the exit status.
+int parse_target(const std::string &target, uint32_t &host, uint16_t &port)
+{
+	size_t colon = target.rfind(':');
+	in_addr a{};
+	if (colon == std::string::npos || !inet_aton(target.substr(0, colon).c_str(), &a) ||
+	    !parse_port(target.c_str() + colon + 1, port) || !port)
+		return bad_usage("--target '" + target + "': expected IPV4:PORT, e.g. 192.168.2.2:14550");
+	host = ntohl(a.s_addr);
+	return 0;
+}
+
+// ---- mission mode -------------------------------------------------------------------------------
 
 // One mission step: run the mission at t_us and send what it wants.
 void act(Link &link, MissionRunner &runner, uint64_t t_us, uint64_t &next_heartbeat_us)
@@ -102,114 +218,48 @@ void act(Link &link, MissionRunner &runner, uint64_t t_us, uint64_t &next_heartb
 	std::fflush(stdout);
 }
 
-} // namespace
-
-int main(int argc, char **argv)
+int run_mission(const Options &o)
 {
-	std::string mission_path, lockstep, target, key_file;
-	uint16_t port = 14551;
-	double period_s = 0.1;
-	bool allow_unsigned = false;
-	enum { OPT_UNSIGNED = 1000 };
-	static const option opts[] = {
-		{"mission", required_argument, nullptr, 'm'}, {"lockstep", required_argument, nullptr, 'L'},
-		{"target", required_argument, nullptr, 't'},  {"port", required_argument, nullptr, 'p'},
-		{"period", required_argument, nullptr, 'P'},  {"key", required_argument, nullptr, 'k'},
-		{"allow-unsigned", no_argument, nullptr, OPT_UNSIGNED},
-		{"help", no_argument, nullptr, 'h'},          {nullptr, 0, nullptr, 0},
-	};
-	opterr = 0;
-	int c;
-	while ((c = getopt_long(argc, argv, ":m:L:t:p:P:k:h", opts, nullptr)) != -1) {
-		switch (c) {
-		case 'm': mission_path = optarg; break;
-		case 'L': lockstep = optarg; break;
-		case 't': target = optarg; break;
-		case 'p':
-			if (!parse_port(optarg, port))
-				return bad_usage(std::string("--port '") + optarg + "': expected 0..65535");
-			break;
-		case 'P': {
-			char *end;
-			period_s = std::strtod(optarg, &end);
-			if (end == optarg || *end || !(period_s >= 0.01 && period_s <= 1))
-				return bad_usage(std::string("--period '") + optarg + "': expected seconds in [0.01, 1]");
-			break;
-		}
-		case 'k': key_file = optarg; break;
-		case OPT_UNSIGNED: allow_unsigned = true; break;
-		case 'h': usage(stdout); return 0;
-		case ':': return bad_usage(std::string("option '") + argv[optind - 1] + "' needs a value");
-		default: return bad_usage(std::string("unknown option '") + argv[optind - 1] + "'");
-		}
-	}
-	if (optind < argc)
-		return bad_usage(std::string("unexpected argument '") + argv[optind] + "'");
-	if (mission_path.empty())
-		return bad_usage("--mission FILE is required");
-	if (lockstep.empty() == target.empty())
+	if (o.lockstep.empty() == o.target.empty())
 		return bad_usage("give exactly one of --lockstep SOCKET and --target HOST:PORT");
-
 	uint32_t target_host = INADDR_LOOPBACK;
 	uint16_t target_port = 0;
-	if (!target.empty()) {
-		size_t colon = target.rfind(':');
-		in_addr a{};
-		if (colon == std::string::npos || !inet_aton(target.substr(0, colon).c_str(), &a) ||
-		    !parse_port(target.c_str() + colon + 1, target_port) || !target_port)
-			return bad_usage("--target '" + target + "': expected IPV4:PORT, e.g. 192.168.2.2:14550");
-		target_host = ntohl(a.s_addr);
-	}
+	if (!o.target.empty())
+		if (int rc = parse_target(o.target, target_host, target_port))
+			return rc;
 
 	std::vector<MissionStep> steps;
 	std::string err;
-	if (!mission_load(mission_path, steps, err)) {
-		std::fprintf(stderr, "divebuddy-vision: %s\n", err.c_str());
-		return 2;
-	}
+	if (!mission_load(o.mission_path, steps, err))
+		return fail(2, err);
 	uint8_t key[DB_MAV_KEY_BYTES];
 	const uint8_t *keyp = nullptr;
-	if (!key_file.empty()) {
-		char kerr[DB_MAV_ERR_LEN];
-		if (db_mav_key_load(key_file.c_str(), key, kerr)) {
-			std::fprintf(stderr, "divebuddy-vision: %s\n", kerr);
-			return 2;
-		}
-		keyp = key;
-	} else if (!allow_unsigned) {
-		return bad_usage("no MAVLink signing key: pass --key FILE (divebuddy-keygen FILE), or "
-				 "--allow-unsigned for development");
-	}
+	if (int rc = load_key(o, key, keyp))
+		return rc;
 
 	std::signal(SIGINT, on_signal);
 	std::signal(SIGTERM, on_signal);
 	std::signal(SIGPIPE, SIG_IGN);
 
 	Link link;
-	bool in_lockstep = !lockstep.empty();
-	if (!link.open(in_lockstep ? 0 : port, in_lockstep, keyp, allow_unsigned, unix_now_us(), err)) {
-		std::fprintf(stderr, "divebuddy-vision: %s\n", err.c_str());
-		return 1;
-	}
+	bool in_lockstep = !o.lockstep.empty();
+	if (!link.open(in_lockstep ? 0 : o.port, in_lockstep, keyp, o.allow_unsigned, unix_now_us(), err))
+		return fail(1, err);
 	MissionRunner runner(steps);
 	uint64_t next_heartbeat_us = 0;
 
 	if (in_lockstep) {
 		LockstepClient lc;
-		if (!lc.connect(lockstep, link.port(), err)) {
-			std::fprintf(stderr, "divebuddy-vision: %s\n", err.c_str());
-			return 1;
-		}
+		if (!lc.connect(o.lockstep, link.port(), err))
+			return fail(1, err);
 		link.set_target(INADDR_LOOPBACK, lc.relay_port());
 		uint64_t t_us, frame;
 		uint32_t incoming;
 		while (!g_stop && lc.next(t_us, incoming, frame, err)) {
 			// Read exactly what the simulator relayed: what we know is a function of sim time.
 			for (uint32_t i = 0; i < incoming; i++) {
-				if (!link.receive(10000, t_us)) {
-					std::fprintf(stderr, "divebuddy-vision: announced telemetry did not arrive\n");
-					return 1;
-				}
+				if (!link.receive(10000, t_us))
+					return fail(1, "announced telemetry did not arrive");
 			}
 			link.reset_sent();
 			if (!runner.finished())
@@ -226,13 +276,11 @@ int main(int argc, char **argv)
 			if (!lc.done(t_us, link.sent(), runner.finished(), runner.status(), seen, seen_sum, err))
 				break;
 		}
-		if (!lc.ended() && !g_stop) {
-			std::fprintf(stderr, "divebuddy-vision: %s\n", err.c_str());
-			return 1;
-		}
+		if (!lc.ended() && !g_stop)
+			return fail(1, err);
 	} else {
 		link.set_target(target_host, target_port);
-		uint64_t start = mono_now_us(), period_us = (uint64_t)(period_s * 1e6), next = start;
+		uint64_t start = mono_now_us(), period_us = (uint64_t)(o.period_s * 1e6), next = start;
 		while (!g_stop && !runner.finished()) {
 			uint64_t t = mono_now_us() - start;
 			while (link.receive(0, t)) {
@@ -249,4 +297,444 @@ int main(int argc, char **argv)
 	if (runner.finished() && runner.status())
 		std::fprintf(stderr, "divebuddy-vision: mission failed: %s\n", runner.message().c_str());
 	return runner.finished() ? runner.status() : 1;
+}
+
+// ---- camera mode --------------------------------------------------------------------------------
+
+// Can this process open a window?  Debian's OpenCV shows windows through Qt, which aborts the
+// process (qFatal) when it cannot reach the display, so the first window is opened in a child:
+// if that one dies, we do not try.
+bool display_works()
+{
+	std::fflush(stdout);
+	std::fflush(stderr);
+	pid_t pid = fork();
+	if (pid < 0)
+		return false;
+	if (pid == 0) {
+		int null_fd = open("/dev/null", O_WRONLY);
+		if (null_fd >= 0) { // Qt's complaints are the parent's to summarise
+			dup2(null_fd, STDOUT_FILENO);
+			dup2(null_fd, STDERR_FILENO);
+		}
+		try {
+			cv::namedWindow("divebuddy-vision probe", cv::WINDOW_AUTOSIZE);
+			cv::destroyAllWindows();
+		} catch (...) {
+			_exit(3);
+		}
+		_exit(0);
+	}
+	// tunable: a display that takes longer than this to answer is as good as none
+	const uint64_t deadline = mono_now_us() + 5000000;
+	int st = 0;
+	for (;;) {
+		pid_t r = waitpid(pid, &st, WNOHANG);
+		if (r == pid)
+			return WIFEXITED(st) && WEXITSTATUS(st) == 0;
+		if (r < 0 || mono_now_us() > deadline) {
+			kill(pid, SIGKILL);
+			waitpid(pid, &st, 0);
+			return false;
+		}
+		timespec ts{0, 20 * 1000000L};
+		nanosleep(&ts, nullptr);
+	}
+}
+
+// --show: a window when there is a display; without one, say so and go on headless.
+bool open_window(const char *name)
+{
+	const char *x = std::getenv("DISPLAY"), *w = std::getenv("WAYLAND_DISPLAY");
+	if (!(x && *x) && !(w && *w)) {
+		std::fprintf(stderr, "divebuddy-vision: --show: no display (DISPLAY is not set); running headless\n");
+		return false;
+	}
+	if (!display_works()) {
+		std::fprintf(stderr, "divebuddy-vision: --show: cannot open a window on display '%s'; running headless\n",
+			     x && *x ? x : w);
+		return false;
+	}
+	try {
+		cv::namedWindow(name, cv::WINDOW_AUTOSIZE);
+		return true;
+	} catch (const cv::Exception &e) {
+		std::fprintf(stderr, "divebuddy-vision: --show: cannot open a window (%s); running headless\n",
+			     e.err.c_str());
+		return false;
+	}
+}
+
+// The link in camera mode: heartbeats at 1 Hz, telemetry read and dropped (the trackers and the
+// executive will want it), tokens sent.  Inactive without --target.
+struct CameraLink {
+	Link link;
+	bool on = false;
+	uint64_t start_us = 0, next_heartbeat_us = 0;
+	void serve()
+	{
+		if (!on)
+			return;
+		uint64_t t = mono_now_us() - start_us;
+		while (link.receive(0, t)) {
+		}
+		link.tick(t);
+		if (t >= next_heartbeat_us) {
+			link.send_heartbeat();
+			next_heartbeat_us = t + 1000000;
+		}
+	}
+};
+
+int run_camera(const Options &o)
+{
+	VisionConfig cfg = vision_config_defaults();
+	std::string err;
+	if (!o.config_path.empty() && !vision_config_load(o.config_path, cfg, err))
+		return fail(2, err);
+	if (!o.camera.empty())
+		cfg.source = o.camera;
+	if (!o.families.empty() && !parse_families(o.families, cfg.fiducials, err))
+		return bad_usage("--families '" + o.families + "': " + err);
+	if (!o.tokens.empty())
+		cfg.token_map = o.tokens;
+	if (o.stable_frames)
+		cfg.debounce.stable_frames = (unsigned)o.stable_frames;
+	if (o.gone_frames)
+		cfg.debounce.gone_frames = (unsigned)o.gone_frames;
+	if (o.fps >= 0)
+		cfg.camera.fps = o.fps;
+	if (o.loop)
+		cfg.camera.loop = true;
+	if (cfg.source.empty())
+		return bad_usage(o.config_path.empty() ? "no camera: give --camera SOURCE (or --mission FILE)"
+						       : "no camera: " + o.config_path + " has no [camera] source and there is no --camera");
+	if (!o.lockstep.empty())
+		return bad_usage("--lockstep: camera mode runs free (--target HOST:PORT or no link); lockstep is for --mission");
+	if (o.period_given)
+		return bad_usage("--period is for --mission with --target; camera mode runs at the camera's rate");
+	if (o.no_link && !o.target.empty())
+		return bad_usage("--no-link and --target: give one of them");
+
+	const bool link_on = !o.target.empty();
+	uint32_t target_host = 0;
+	uint16_t target_port = 0;
+	uint8_t key[DB_MAV_KEY_BYTES];
+	const uint8_t *keyp = nullptr;
+	if (link_on) {
+		if (int rc = parse_target(o.target, target_host, target_port))
+			return rc;
+		if (int rc = load_key(o, key, keyp))
+			return rc;
+	}
+
+	TokenMap map;
+	if (!map.load(cfg.token_map, err))
+		return fail(2, err);
+	std::unique_ptr<TokenPipeline> pipeline;
+	try {
+		pipeline = std::make_unique<TokenPipeline>(cfg.fiducials, map, cfg.debounce);
+	} catch (const std::exception &e) {
+		return fail(2, std::string("fiducials: ") + e.what());
+	}
+	std::unique_ptr<FrameSource> src = frame_source_open(cfg.source, cfg.camera, err);
+	if (!src)
+		return fail(2, err);
+	// Refuse a --record path that cannot be written now, not after the first frame.
+	if (!o.record.empty()) {
+		FILE *f = std::fopen(o.record.c_str(), "wb");
+		if (!f)
+			return fail(2, "--record " + o.record + ": cannot create it: " + std::strerror(errno));
+		std::fclose(f);
+	}
+
+	std::signal(SIGINT, on_signal);
+	std::signal(SIGTERM, on_signal);
+	std::signal(SIGPIPE, SIG_IGN);
+
+	CameraLink cl;
+	if (link_on) {
+		if (!cl.link.open(o.port, false, keyp, o.allow_unsigned, unix_now_us(), err))
+			return fail(1, err);
+		cl.link.set_target(target_host, target_port);
+		cl.on = true;
+		cl.start_us = mono_now_us();
+	}
+	const char *kWindow = "divebuddy-vision";
+	bool show = o.show && open_window(kWindow);
+	std::fprintf(stderr, "divebuddy-vision: camera %s; %zu tokens mapped (%s); %s\n", src->describe().c_str(),
+		     map.size(), cfg.token_map.c_str(),
+		     link_on ? ("tokens to the control stack at " + o.target).c_str() : "no link: tokens printed only");
+
+	cv::VideoWriter writer;
+	cv::Size record_size;
+	bool recording = false;
+	uint64_t last_frame_us = mono_now_us(), last_open_try_us = 0;
+	uint64_t lost_seen = 0, reconnects_seen = 0, dropped_seen = 0;
+	bool silence_told = false, source_failed = false;
+	double fps = 0;
+	int exit_code = 0;
+	const bool replay = cfg.source.rfind("file:", 0) == 0 || cfg.source.rfind("images:", 0) == 0;
+	bool paced = false;
+	uint64_t replay_t0_us = 0, replay_wall0_us = 0;
+	Frame frame;
+	FrameReport report;
+	while (!g_stop) {
+		cl.serve();
+		if (source_failed) {
+			// The link is kept up; the source is tried again now and then.
+			uint64_t now = mono_now_us();
+			if (now - last_open_try_us >= kReopenUs) {
+				last_open_try_us = now;
+				if (auto again = frame_source_open(cfg.source, cfg.camera, err)) {
+					src = std::move(again);
+					pipeline->reset();
+					source_failed = false;
+					lost_seen = reconnects_seen = dropped_seen = 0;
+					last_frame_us = now;
+					std::fprintf(stderr, "divebuddy-vision: camera back: %s\n", src->describe().c_str());
+				}
+			}
+			timespec ts{0, kReadTimeoutMs * 1000000L};
+			nanosleep(&ts, nullptr);
+			continue;
+		}
+		FrameSource::Read r = src->read(frame, kReadTimeoutMs, err);
+		const FrameSourceStats &st = src->stats();
+		if (st.lost != lost_seen) {
+			lost_seen = st.lost;
+			std::fprintf(stderr, "divebuddy-vision: camera lost (%llu time(s)): reconnecting every %d ms%s\n",
+				     (unsigned long long)st.lost, cfg.camera.reconnect_ms, link_on ? "; the link stays up" : "");
+		}
+		if (st.reconnects != reconnects_seen) {
+			reconnects_seen = st.reconnects;
+			std::fprintf(stderr, "divebuddy-vision: camera reconnected (%llu time(s))\n", (unsigned long long)st.reconnects);
+		}
+		if (st.dropped != dropped_seen) {
+			// One line per drop would flood a bad stream's console: the first, then every 100th.
+			if (dropped_seen == 0 || st.dropped / 100 != dropped_seen / 100)
+				std::fprintf(stderr, "divebuddy-vision: %llu bad frame(s) skipped by the source so far\n",
+					     (unsigned long long)st.dropped);
+			dropped_seen = st.dropped;
+		}
+		if (r == FrameSource::Read::End) {
+			std::fprintf(stderr, "divebuddy-vision: end of %s\n", cfg.source.c_str());
+			break;
+		}
+		if (r == FrameSource::Read::Error) {
+			std::fprintf(stderr, "divebuddy-vision: %s\n", err.c_str());
+			if (!link_on) {
+				exit_code = 1;
+				break;
+			}
+			std::fprintf(stderr, "divebuddy-vision: trying the camera again every %.0f s; the link stays up\n",
+				     kReopenUs * 1e-6);
+			src.reset();
+			source_failed = true;
+			last_open_try_us = mono_now_us();
+			continue;
+		}
+		const uint64_t now = mono_now_us();
+		if (r == FrameSource::Read::Timeout) {
+			if (!silence_told && now - last_frame_us >= kNoFrameReportUs) {
+				silence_told = true;
+				std::fprintf(stderr, "divebuddy-vision: no frame from %s for %.0f s\n", cfg.source.c_str(),
+					     kNoFrameReportUs * 1e-6);
+			}
+			continue;
+		}
+		if (silence_told) {
+			silence_told = false;
+			std::fprintf(stderr, "divebuddy-vision: frames again after %.1f s\n", (now - last_frame_us) * 1e-6);
+		}
+		// --show replays a file or an image sequence at its own rate, so a person can follow it;
+		// without a window they run as fast as the detectors go.
+		if (show && replay) {
+			if (!paced)
+				paced = true, replay_t0_us = frame.timestamp_us, replay_wall0_us = now;
+			const uint64_t due = replay_wall0_us + (frame.timestamp_us - replay_t0_us);
+			const uint64_t wall = mono_now_us();
+			if (frame.timestamp_us >= replay_t0_us && due > wall && due - wall < 2000000) {
+				timespec ts{(time_t)((due - wall) / 1000000), (long)((due - wall) % 1000000) * 1000};
+				nanosleep(&ts, nullptr);
+			}
+		}
+		// Processing rate, smoothed over about ten frames.
+		const double dt = (now - last_frame_us) * 1e-6;
+		if (dt > 0)
+			fps = fps > 0 ? 0.9 * fps + 0.1 / dt : 1 / dt;
+		last_frame_us = now;
+
+		if (!pipeline->process(frame, report)) {
+			const uint64_t bad = pipeline->stats().bad_frames;
+			if (bad == 1 || bad % 100 == 0)
+				std::fprintf(stderr, "divebuddy-vision: frame %llu is not usable (%dx%d, type %d); %llu skipped so far\n",
+					     (unsigned long long)frame.seq, frame.bgr.cols, frame.bgr.rows, frame.bgr.type(),
+					     (unsigned long long)bad);
+			continue;
+		}
+		if (report.accepted) {
+			std::printf("%s\n", token_line(report.token).c_str());
+			std::fflush(stdout);
+			if (cl.on && !cl.link.send_operator_text(SayKind::Token, report.token.token))
+				std::fprintf(stderr, "divebuddy-vision: token %s could not be sent to %s: %s\n",
+					     report.token.token.c_str(), o.target.c_str(), std::strerror(errno));
+		}
+		if (show || !o.record.empty()) {
+			cv::Mat annotated = frame.bgr.clone();
+			draw_overlay(annotated, report, pipeline->last_accepted(), fps);
+			if (!o.record.empty()) {
+				if (!recording) {
+					const double rate = src->fps() > 0 ? src->fps() : kRecordDefaultFps;
+					record_size = annotated.size();
+					recording = writer.open(o.record, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), rate,
+								record_size, true);
+					if (!recording) {
+						exit_code = fail(1, "--record " + o.record + ": OpenCV cannot write an MJPG video there "
+								 "(use a .avi file name)");
+						break;
+					}
+				}
+				// A video has one frame size: a source that changes it (an image sequence
+				// of mixed sizes) is scaled to the first.
+				if (annotated.size() != record_size) {
+					cv::Mat scaled;
+					cv::resize(annotated, scaled, record_size, 0, 0, cv::INTER_AREA);
+					writer.write(scaled);
+				} else {
+					writer.write(annotated);
+				}
+			}
+			if (show) {
+				cv::imshow(kWindow, annotated);
+				int key = cv::waitKey(1);
+				if (key == 'q' || key == 27)
+					break;
+			}
+		}
+	}
+	if (recording)
+		writer.release();
+	if (show)
+		cv::destroyAllWindows();
+	const PipelineStats &ps = pipeline->stats();
+	std::fprintf(stderr,
+		     "divebuddy-vision: %llu frames looked at, %llu unusable, %llu skipped by the source; %llu markers, "
+		     "%llu tokens accepted%s\n",
+		     (unsigned long long)ps.frames, (unsigned long long)ps.bad_frames,
+		     (unsigned long long)(src ? src->stats().dropped : dropped_seen), (unsigned long long)ps.markers,
+		     (unsigned long long)ps.accepted, g_stop ? " (stopped by a signal)" : "");
+	return exit_code;
+}
+
+} // namespace
+
+int main(int argc, char **argv)
+{
+	Options o;
+	enum {
+		OPT_UNSIGNED = 1000,
+		OPT_FAMILIES,
+		OPT_TOKENS,
+		OPT_STABLE,
+		OPT_GONE,
+		OPT_FPS,
+		OPT_LOOP,
+		OPT_NO_LINK,
+		OPT_SHOW,
+		OPT_RECORD,
+	};
+	static const option opts[] = {
+		{"mission", required_argument, nullptr, 'm'}, {"lockstep", required_argument, nullptr, 'L'},
+		{"target", required_argument, nullptr, 't'},  {"port", required_argument, nullptr, 'p'},
+		{"period", required_argument, nullptr, 'P'},  {"key", required_argument, nullptr, 'k'},
+		{"allow-unsigned", no_argument, nullptr, OPT_UNSIGNED},
+		{"config", required_argument, nullptr, 'c'},  {"camera", required_argument, nullptr, 'C'},
+		{"families", required_argument, nullptr, OPT_FAMILIES},
+		{"tokens", required_argument, nullptr, OPT_TOKENS},
+		{"stable-frames", required_argument, nullptr, OPT_STABLE},
+		{"gone-frames", required_argument, nullptr, OPT_GONE},
+		{"fps", required_argument, nullptr, OPT_FPS},
+		{"loop", no_argument, nullptr, OPT_LOOP},
+		{"no-link", no_argument, nullptr, OPT_NO_LINK},
+		{"show", no_argument, nullptr, OPT_SHOW},
+		{"record", required_argument, nullptr, OPT_RECORD},
+		{"help", no_argument, nullptr, 'h'},          {nullptr, 0, nullptr, 0},
+	};
+	bool camera_opts = false; // a camera-mode flag was given (refused with --mission)
+	opterr = 0;
+	int c;
+	while ((c = getopt_long(argc, argv, ":m:L:t:p:P:k:c:C:h", opts, nullptr)) != -1) {
+		switch (c) {
+		case 'm': o.mission_path = optarg; break;
+		case 'L': o.lockstep = optarg; break;
+		case 't': o.target = optarg; break;
+		case 'p':
+			if (!parse_port(optarg, o.port))
+				return bad_usage(std::string("--port '") + optarg + "': expected 0..65535");
+			break;
+		case 'P': {
+			char *end;
+			o.period_s = std::strtod(optarg, &end);
+			if (end == optarg || *end || !(o.period_s >= 0.01 && o.period_s <= 1))
+				return bad_usage(std::string("--period '") + optarg + "': expected seconds in [0.01, 1]");
+			o.period_given = true;
+			break;
+		}
+		case 'k': o.key_file = optarg; break;
+		case OPT_UNSIGNED: o.allow_unsigned = true; break;
+		case 'c': o.config_path = optarg; camera_opts = true; break;
+		case 'C':
+			o.camera = optarg;
+			camera_opts = true;
+			if (o.camera.empty())
+				return bad_usage("--camera '': expected a source, e.g. images:frames/*.png");
+			break;
+		case OPT_FAMILIES: o.families = optarg; camera_opts = true; break;
+		case OPT_TOKENS: o.tokens = optarg; camera_opts = true; break;
+		case OPT_STABLE:
+			if (!parse_count(optarg, o.stable_frames))
+				return bad_usage(std::string("--stable-frames '") + optarg + "': expected frames in [1, 1000]");
+			camera_opts = true;
+			break;
+		case OPT_GONE:
+			if (!parse_count(optarg, o.gone_frames))
+				return bad_usage(std::string("--gone-frames '") + optarg + "': expected frames in [1, 1000]");
+			camera_opts = true;
+			break;
+		case OPT_FPS: {
+			char *end;
+			o.fps = std::strtod(optarg, &end);
+			if (end == optarg || *end || !(o.fps > 0 && o.fps <= 1000))
+				return bad_usage(std::string("--fps '") + optarg + "': expected frames per second in (0, 1000]");
+			camera_opts = true;
+			break;
+		}
+		case OPT_LOOP: o.loop = true; camera_opts = true; break;
+		case OPT_NO_LINK: o.no_link = true; camera_opts = true; break;
+		case OPT_SHOW: o.show = true; camera_opts = true; break;
+		case OPT_RECORD:
+			o.record = optarg;
+			camera_opts = true;
+			if (o.record.empty())
+				return bad_usage("--record '': expected a file, e.g. tokens.avi");
+			break;
+		case 'h': usage(stdout); return 0;
+		case ':': return bad_usage(std::string("option '") + argv[optind - 1] + "' needs a value");
+		default: return bad_usage(std::string("unknown option '") + argv[optind - 1] + "'");
+		}
+	}
+	if (optind < argc)
+		return bad_usage(std::string("unexpected argument '") + argv[optind] + "'");
+	if (!o.mission_path.empty()) {
+		if (camera_opts)
+			return bad_usage("--mission flies a scripted mission without the camera: --config, --camera, "
+					 "--families, --tokens, --stable-frames, --gone-frames, --fps, --loop, --no-link, "
+					 "--show and --record are for camera mode");
+		return run_mission(o);
+	}
+	if (!camera_opts)
+		return bad_usage("give --camera SOURCE (or --config FILE with [camera] source) to read cards, or "
+				 "--mission FILE to fly a scripted mission");
+	return run_camera(o);
 }

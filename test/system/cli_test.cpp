@@ -35,7 +35,7 @@ void expect_usage_error(const Case &c)
 TEST(Cli, HelpExitsZeroAndDocumentsFlags)
 {
 	for (const char *p : {"divebuddy-control", "divebuddy-sim", "divebuddy-vision", "divebuddy-keygen",
-			      "divebuddy-drives", "divebuddy-cmd"}) {
+			      "divebuddy-drives", "divebuddy-cmd", "divebuddy-tags"}) {
 		auto r = run({bin(p), "--help"});
 		EXPECT_EQ(r.status, 0) << p;
 		EXPECT_NE(r.out.find("usage: "), std::string::npos) << p << " --help printed: " << r.out;
