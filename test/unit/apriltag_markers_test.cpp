@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
 
 extern "C" {
@@ -104,6 +105,22 @@ TEST(AprilTagMarkers, TagImagesAreTheLibrarysOwn)
 			std::free(im);
 		}
 		f.destroy(fam);
+	}
+}
+
+// OpenCV's aruco module carries tag36h11 as DICT_APRILTAG_36h11 with the same ids, but draws each
+// tag turned by half a turn from the library's (and the official images'): the same id, the
+// corners two places round.  Our corners follow the library; the simulator draws its AprilTag
+// cards with OpenCV, so its truth corners are two places round from ours (docs/vision.md).
+TEST(AprilTagMarkers, OpenCvsDrawingOfTag36h11IsTheLibrarysTurnedByHalfATurn)
+{
+	AprilTagMarkers m;
+	auto dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
+	for (int id : {0, 5, 12, 44, 586}) {
+		cv::Mat ours = m.render(id, 10)(cv::Rect(1, 1, 8, 8)).clone(), theirs;
+		dict->drawMarker(id, 8, theirs, 1);
+		cv::rotate(theirs, theirs, cv::ROTATE_180);
+		EXPECT_EQ(cv::countNonZero(theirs != ours), 0) << "id " << id;
 	}
 }
 
