@@ -186,6 +186,7 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 }
 
 int ArucoMarkers::size() const { return impl_->dict->bytesList.rows; }
+int ArucoMarkers::dictionary() const { return impl_->p.dictionary; }
 
 cv::Mat ArucoMarkers::render(int id, int side_px) const
 {

@@ -72,8 +72,9 @@ public:
 	std::vector<ArucoDetection> detect(const cv::Mat &image) const;
 	// A marker's image (white margin of one cell around it) for cards and tests.
 	cv::Mat render(int id, int side_px) const;
-	// The number of ids in the dictionary.
+	// The number of ids in the dictionary, and the dictionary (cv::aruco::PREDEFINED_DICTIONARY_NAME).
 	int size() const;
+	int dictionary() const;
 
 private:
 	struct Impl;

@@ -48,72 +48,125 @@ const char *aruco_dictionary_names()
 	return all.c_str();
 }
 
+// tunable: what "any" reads.  Each size of ArUco code in its largest dictionary whose words are
+// far enough apart for a photograph's clutter (the smaller ones are its first ids: DICT_6X6_250's
+// id 7 is DICT_6X6_1000's), but 4 x 4 only in the cards' DICT_4X4_50 (DICT_4X4_1000's words are 2
+// bits apart); the original ArUco set; the AprilTag families in common use but tag16h5 (5 bits
+// apart, the library's own warning); Fourier tags.
+const char *const kAnyFamilies = "aruco:DICT_4X4_50 aruco:DICT_5X5_1000 aruco:DICT_6X6_1000 aruco:DICT_7X7_1000 "
+				 "aruco:DICT_ARUCO_ORIGINAL apriltag:tag36h11 apriltag:tag25h9 apriltag:tagStandard41h12 "
+				 "fourier";
+
 bool parse_families(const std::string &list, FiducialConfig &cfg, std::string &err)
 {
 	FiducialConfig c = cfg;
 	c.use_aruco = c.use_apriltag = c.use_fourier = false;
-	std::string item;
-	std::istringstream in(list);
-	int n = 0;
-	auto bad = [&](const std::string &why) {
-		err = "bad marker family '" + item + "': " + why;
-		return false;
+	c.aruco_dictionaries.clear();
+	c.apriltag_families.clear();
+	const FiducialConfig defaults;
+	auto add_dict = [&](int d) {
+		if (std::find(c.aruco_dictionaries.begin(), c.aruco_dictionaries.end(), d) == c.aruco_dictionaries.end())
+			c.aruco_dictionaries.push_back(d);
 	};
-	while (std::getline(in, item, ',')) {
-		std::istringstream words(item);
-		std::string w;
-		while (words >> w) {
-			item = w;
-			n++;
-			std::string fam = w, arg;
-			size_t colon = w.find(':');
-			if (colon != std::string::npos)
-				fam = w.substr(0, colon), arg = w.substr(colon + 1);
-			if (fam == "all" && arg.empty()) {
-				c.use_aruco = c.use_apriltag = c.use_fourier = true;
-			} else if (fam == "aruco") {
-				if (!arg.empty() && !aruco_dictionary_from_name(arg, c.aruco.dictionary))
-					return bad(std::string("the ArUco dictionaries are ") + aruco_dictionary_names());
-				c.use_aruco = true;
-			} else if (fam == "apriltag") {
-				if (!arg.empty()) {
-					std::string known = AprilTagMarkers::known_families();
-					if ((" " + known + " ").find(" " + arg + " ") == std::string::npos)
-						return bad("the AprilTag families are " + known);
-					c.apriltag.family = arg;
-				}
-				c.use_apriltag = true;
-			} else if (fam == "fourier" && arg.empty()) {
-				c.use_fourier = true;
+	auto add_family = [&](const std::string &f) {
+		if (std::find(c.apriltag_families.begin(), c.apriltag_families.end(), f) == c.apriltag_families.end())
+			c.apriltag_families.push_back(f);
+	};
+	// Words, separated by commas or blanks; "any" stands for its list.
+	std::vector<std::string> words;
+	{
+		std::string t = list;
+		std::replace(t.begin(), t.end(), ',', ' ');
+		std::istringstream in(t);
+		for (std::string w; in >> w;) {
+			if (w == "any") {
+				std::istringstream any(kAnyFamilies);
+				for (std::string x; any >> x;)
+					words.push_back(x);
 			} else {
-				return bad("expected aruco[:DICT], apriltag[:FAMILY], fourier or all");
+				words.push_back(w);
 			}
 		}
 	}
-	if (!n) {
-		item = list;
-		return bad("no family given (expected aruco[:DICT], apriltag[:FAMILY], fourier or all)");
+	const char *expected = "expected aruco[:DICT], apriltag[:FAMILY], fourier, all or any";
+	if (words.empty()) {
+		err = "bad marker family '" + list + "': no family given (" + expected + ")";
+		return false;
 	}
+	for (const std::string &w : words) {
+		auto bad = [&](const std::string &why) {
+			err = "bad marker family '" + w + "': " + why;
+			return false;
+		};
+		std::string fam = w, arg;
+		const size_t colon = w.find(':');
+		if (colon != std::string::npos)
+			fam = w.substr(0, colon), arg = w.substr(colon + 1);
+		if (fam == "all" && arg.empty()) {
+			c.use_aruco = c.use_apriltag = c.use_fourier = true;
+			add_dict(defaults.aruco.dictionary);
+			add_family(defaults.apriltag.family);
+		} else if (fam == "aruco") {
+			int d = defaults.aruco.dictionary;
+			if (!arg.empty() && !aruco_dictionary_from_name(arg, d))
+				return bad(std::string("the ArUco dictionaries are ") + aruco_dictionary_names());
+			c.use_aruco = true;
+			add_dict(d);
+		} else if (fam == "apriltag") {
+			std::string f = defaults.apriltag.family;
+			if (!arg.empty()) {
+				const std::string known = AprilTagMarkers::known_families();
+				if ((" " + known + " ").find(" " + arg + " ") == std::string::npos)
+					return bad("the AprilTag families are " + known);
+				f = arg;
+			}
+			c.use_apriltag = true;
+			add_family(f);
+		} else if (fam == "fourier" && arg.empty()) {
+			c.use_fourier = true;
+		} else {
+			return bad(expected);
+		}
+	}
+	if (!c.aruco_dictionaries.empty())
+		c.aruco.dictionary = c.aruco_dictionaries.front();
+	if (!c.apriltag_families.empty())
+		c.apriltag.family = c.apriltag_families.front();
 	cfg = c;
 	return true;
 }
 
 struct Fiducials::Impl {
 	FiducialConfig cfg;
-	std::unique_ptr<ArucoMarkers> aruco;
-	std::unique_ptr<AprilTagMarkers> apriltag;
+	std::vector<std::unique_ptr<ArucoMarkers>> aruco; // one per dictionary, in the config's order
+	std::vector<std::unique_ptr<AprilTagMarkers>> apriltag;
 };
 
 Fiducials::Fiducials(const FiducialConfig &cfg) : impl_(new Impl)
 {
 	impl_->cfg = cfg;
 	if (cfg.use_aruco) {
-		if (cfg.aruco.dictionary < 0 || cfg.aruco.dictionary >= kNumDicts)
-			throw std::invalid_argument("unknown ArUco dictionary " + std::to_string(cfg.aruco.dictionary));
-		impl_->aruco = std::make_unique<ArucoMarkers>(cfg.aruco);
+		std::vector<int> dicts = cfg.aruco_dictionaries;
+		if (dicts.empty())
+			dicts.push_back(cfg.aruco.dictionary);
+		for (int d : dicts) {
+			if (d < 0 || d >= kNumDicts)
+				throw std::invalid_argument("unknown ArUco dictionary " + std::to_string(d));
+			ArucoParams p = cfg.aruco;
+			p.dictionary = d;
+			impl_->aruco.push_back(std::make_unique<ArucoMarkers>(p));
+		}
 	}
-	if (cfg.use_apriltag)
-		impl_->apriltag = std::make_unique<AprilTagMarkers>(cfg.apriltag);
+	if (cfg.use_apriltag) {
+		std::vector<std::string> fams = cfg.apriltag_families;
+		if (fams.empty())
+			fams.push_back(cfg.apriltag.family);
+		for (const auto &f : fams) {
+			AprilTagParams p = cfg.apriltag;
+			p.family = f;
+			impl_->apriltag.push_back(std::make_unique<AprilTagMarkers>(p));
+		}
+	}
 }
 
 Fiducials::~Fiducials() = default;
@@ -142,9 +195,10 @@ std::vector<Marker> Fiducials::detect(const cv::Mat &image) const
 		float t = ((p.x - a.x) * s.y - (p.y - a.y) * s.x) / den;
 		return a + r * t;
 	};
-	if (impl_->aruco) {
-		const char *dict = aruco_dictionary_name(impl_->cfg.aruco.dictionary);
-		for (const auto &d : impl_->aruco->detect(grey)) {
+	for (size_t k = 0; k < impl_->aruco.size(); k++) {
+		const ArucoMarkers &det = *impl_->aruco[k];
+		const char *dict = aruco_dictionary_name(det.dictionary());
+		for (const auto &d : det.detect(grey)) {
 			Marker m;
 			m.family = MarkerFamily::Aruco;
 			m.dictionary = dict;
@@ -158,11 +212,11 @@ std::vector<Marker> Fiducials::detect(const cv::Mat &image) const
 			out.push_back(m);
 		}
 	}
-	if (impl_->apriltag) {
-		for (const auto &d : impl_->apriltag->detect(grey)) {
+	for (const auto &det : impl_->apriltag) {
+		for (const auto &d : det->detect(grey)) {
 			Marker m;
 			m.family = MarkerFamily::AprilTag;
-			m.dictionary = impl_->apriltag->family();
+			m.dictionary = det->family();
 			m.id = d.id;
 			m.corners = d.corners;
 			m.centre = centre_of(d.corners);
@@ -176,6 +230,8 @@ std::vector<Marker> Fiducials::detect(const cv::Mat &image) const
 	if (impl_->cfg.use_fourier) {
 		std::vector<Marker> f;
 		for (const auto &d : fourier_tag_detect(grey, impl_->cfg.fourier)) {
+			if (d.known_bits < impl_->cfg.fourier_min_known_bits)
+				continue;
 			Marker m;
 			m.family = MarkerFamily::Fourier;
 			m.dictionary = "fourier8";
@@ -187,6 +243,7 @@ std::vector<Marker> Fiducials::detect(const cv::Mat &image) const
 			m.corners = {pts[1], pts[2], pts[3], pts[0]};
 			m.centre = d.centre;
 			m.side_px = 2 * d.radius_px;
+			m.edge_contrast = d.border_contrast;
 			m.quality = d.quality;
 			f.push_back(m);
 		}
@@ -200,11 +257,11 @@ cv::Mat Fiducials::render(MarkerFamily family, int id, int side_px) const
 {
 	switch (family) {
 	case MarkerFamily::Aruco:
-		if (!impl_->aruco || id < 0 || id >= impl_->aruco->size())
+		if (impl_->aruco.empty() || id < 0 || id >= impl_->aruco.front()->size())
 			return {};
-		return impl_->aruco->render(id, side_px);
+		return impl_->aruco.front()->render(id, side_px);
 	case MarkerFamily::AprilTag:
-		return impl_->apriltag ? impl_->apriltag->render(id, side_px) : cv::Mat();
+		return impl_->apriltag.empty() ? cv::Mat() : impl_->apriltag.front()->render(id, side_px);
 	case MarkerFamily::Fourier:
 		return id >= 0 && id < 256 && impl_->cfg.use_fourier ? fourier_tag_render((uint8_t)id, side_px) : cv::Mat();
 	}

@@ -34,8 +34,8 @@ struct Marker {
 	std::array<cv::Point2f, 4> corners{};
 	cv::Point2f centre;
 	// Quality: bit errors corrected (square markers), side in pixels (a Fourier tag's border
-	// diameter), contrast between black border and white margin in grey levels (square
-	// markers; 0 for Fourier tags), and the observation's confidence in [0, 1].
+	// diameter), contrast between black border and white margin in grey levels, and the
+	// observation's confidence in [0, 1].
 	int bit_errors = 0;
 	double side_px = 0, edge_contrast = 0;
 	double quality = 0;
@@ -46,6 +46,14 @@ struct FiducialConfig {
 	ArucoParams aruco;
 	AprilTagParams apriltag;
 	FourierTagDetectParams fourier;
+	// More than one dictionary or family at once (divebuddy-tags detect reads whatever a
+	// photograph shows): when not empty, these replace aruco.dictionary and apriltag.family, each
+	// with the parameters above.
+	std::vector<int> aruco_dictionaries;
+	std::vector<std::string> apriltag_families;
+	// tunable: a Fourier tag is reported with at least this many bits known: with none it is
+	// only a dark ring on a light ground (a fish's eye, a capacitor seen from above).
+	int fourier_min_known_bits = 1;
 };
 
 // ArUco dictionary names as OpenCV spells them ("DICT_4X4_50" ... "DICT_APRILTAG_36h11").
@@ -55,8 +63,11 @@ const char *aruco_dictionary_names();              // space-separated, for error
 
 // Parse a family list as the command line and config give it: comma- or space-separated items
 // "aruco", "aruco:DICT_6X6_250", "apriltag", "apriltag:tag25h9", "fourier"; "all" is the three
-// defaults.  Sets the use_* flags (only the listed families on) and the dictionaries; false with
-// err naming the bad item and the accepted ones.
+// defaults (the cards' DICT_4X4_50, tag36h11 and Fourier tags); "any" is every family a
+// photograph is likely to show (kAnyFamilies).  An item may repeat with other dictionaries (all
+// are read).  Sets the use_* flags (only the listed families on) and the dictionaries; false
+// with err naming the bad item and the accepted ones.
+extern const char *const kAnyFamilies;
 bool parse_families(const std::string &list, FiducialConfig &cfg, std::string &err);
 
 class Fiducials {
@@ -67,11 +78,11 @@ public:
 	Fiducials(const Fiducials &) = delete;
 	Fiducials &operator=(const Fiducials &) = delete;
 	// Every marker of the enabled families in an 8-bit grey or BGR(A) image: ArUco, then
-	// AprilTag, then Fourier tags, each family by id.  Empty, tiny or odd images give none.
+	// AprilTag, then Fourier tags, each dictionary by id.  Empty, tiny or odd images give none.
 	std::vector<Marker> detect(const cv::Mat &image) const;
 	const FiducialConfig &config() const;
-	// The family's printable image of a marker (white margin included), about side_px across;
-	// empty for an id the family does not have or a disabled family.
+	// The family's printable image of a marker (white margin included), about side_px across,
+	// in its first dictionary; empty for an id the family does not have or a disabled family.
 	cv::Mat render(MarkerFamily family, int id, int side_px) const;
 
 private:

@@ -238,6 +238,7 @@ bool decode(const cv::Mat &g, const Ellipse &e, const Rays &rays, const FourierT
 		blur_sigma_px = width * std::min(e.a, e.b) / 1.349;
 	}
 	d.blur_sigma_px = blur_sigma_px;
+	d.border_contrast = contrast;
 
 	// Perspective: the image of a circle of radius rho is an ellipse whose centre moves away
 	// from the outer border's by about (1 - rho^2) * delta, delta the shift of the tag's true

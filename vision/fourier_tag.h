@@ -105,7 +105,8 @@ struct FourierTagBit {
 };
 
 struct FourierTagDetection {
-	double blur_sigma_px = 0; // the blur measured at the border's outer edge (px)
+	double blur_sigma_px = 0;   // the blur measured at the border's outer edge (px)
+	double border_contrast = 0; // mid-margin minus mid-ring grey level, mean over the rays
 	cv::Point2f centre; // the tag's centre (px), corrected for perspective (not the ellipse's)
 	cv::RotatedRect ellipse;   // the locating border's outer edge (full axes, px)
 	double radius_px = 0;	   // border outer radius: mean semi-axis (px)

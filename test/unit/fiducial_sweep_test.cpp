@@ -228,6 +228,7 @@ Fiducials &detector(MarkerFamily f)
 		cfg.use_aruco = f == MarkerFamily::Aruco;
 		cfg.use_apriltag = f == MarkerFamily::AprilTag;
 		cfg.use_fourier = f == MarkerFamily::Fourier;
+		cfg.fourier_min_known_bits = 0; // a tag found with no bit known is a row of its own
 		d = std::make_unique<Fiducials>(cfg);
 	}
 	return *d;

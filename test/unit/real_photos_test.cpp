@@ -205,4 +205,43 @@ TEST(RealPhotos, NoTokenInPhotographsWithoutMarkers)
 	EXPECT_EQ(photos, (int)(sizeof kNoMarker / sizeof kNoMarker[0]));
 }
 
+// divebuddy-tags detect reads whatever a photograph shows (parse_families "any": ArUco 4 x 4 to
+// 7 x 7 and the original set, three AprilTag families, Fourier tags).  The two photographs with
+// markers: exactly their markers, as DICT_6X6_1000 (whose first 250 ids are DICT_6X6_250's),
+// and nothing else but DICT_4X4_50 id 17 on the cardboard box's symbols; the photographs without
+// markers: nothing but that id 17 and Fourier tags read in part (a capacitor's top: a dark ring
+// on a light ground, never all 8 bits, so never a token).
+TEST(RealPhotos, EveryFamilyAtOnceFindsThePrintedMarkersAndNoOtherCode)
+{
+	FiducialConfig any;
+	std::string err;
+	ASSERT_TRUE(parse_families("any", any, err)) << err;
+	ASSERT_GE(any.aruco_dictionaries.size(), 5u);
+	ASSERT_GE(any.apriltag_families.size(), 3u);
+	Fiducials fid(any);
+	auto stray = [](const Marker &m) {
+		return !(m.family == MarkerFamily::Aruco && m.dictionary == "DICT_4X4_50" && m.id == 17) &&
+		       !(m.family == MarkerFamily::Fourier && !m.complete && m.known_bits <= 2);
+	};
+	for (const auto &photo : kPhotos) {
+		cv::Mat img = cv::imread(kHtml + photo.file, cv::IMREAD_COLOR);
+		ASSERT_FALSE(img.empty()) << photo.file;
+		std::set<int> found;
+		for (const auto &m : fid.detect(img)) {
+			if (m.family == MarkerFamily::Aruco && m.dictionary == "DICT_6X6_1000" && photo.ids.count(m.id))
+				found.insert(m.id);
+			else
+				EXPECT_FALSE(stray(m)) << photo.file << ": " << to_string(m.family) << " " << m.dictionary << " " << m.id;
+		}
+		EXPECT_EQ(found, photo.ids) << photo.file;
+	}
+	for (const char *f : kNoMarker) {
+		cv::Mat img = cv::imread(kDoc + f, cv::IMREAD_COLOR);
+		ASSERT_FALSE(img.empty()) << f;
+		for (const auto &m : fid.detect(img))
+			EXPECT_FALSE(stray(m)) << f << ": " << to_string(m.family) << " " << m.dictionary << " " << m.id
+					       << " (known bits " << m.known_bits << ")";
+	}
+}
+
 } // namespace

@@ -46,8 +46,11 @@ void usage(FILE *f)
 		"          all, --layout both, --format both, --marker-mm 60 (black square; a Fourier\n"
 		"          tag's ring), --dpi 300.  DIR is created if missing.\n"
 		"detect    the markers in each image, one JSON line an image: id, token, corners, quality.\n"
-		"          --families as divebuddy-vision: aruco[:DICT], apriltag[:FAMILY], fourier or all\n"
-		"          (default all: DICT_4X4_50, tag36h11, fourier).\n"
+		"          --families as divebuddy-vision: aruco[:DICT], apriltag[:FAMILY], fourier, all (the\n"
+		"          cards': DICT_4X4_50, tag36h11, fourier) or any (default: every family a photograph\n"
+		"          is likely to show: ArUco 4x4 (DICT_4X4_50), 5x5, 6x6 and 7x7 (the _1000\n"
+		"          dictionaries, whose first ids are the smaller ones'), ARUCO_ORIGINAL, AprilTag\n"
+		"          tag36h11, tag25h9 and tagStandard41h12, and Fourier tags).\n"
 		"decode-fourier  each image's Fourier tags bit by bit: value, known, confidence, amplitude.\n"
 		"\n"
 		"Exit status: 0 done, 1 an image could not be read or a file not written, 2 usage or\n"
@@ -199,7 +202,7 @@ int cmd_detect(int argc, char **argv)
 	if (a.pos.empty())
 		return bad_usage("detect: give at least one IMAGE");
 	FiducialConfig cfg;
-	if (!parse_families(get(a, "--families", "all"), cfg, err))
+	if (!parse_families(get(a, "--families", "any"), cfg, err))
 		return bad_usage("--families: " + err);
 	TokenMap tokens;
 	bool have = false;
