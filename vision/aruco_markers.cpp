@@ -102,12 +102,19 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 		// is kept unless a finer level found the same id at the same place.
 		cv::Mat level = grey;
 		float scale = 1;
-		for (int l = 0; l < std::max(1, p.pyramid_levels); l++) {
+		const int passes = std::max(1, p.pyramid_levels) + (p.small_marker_pass ? 1 : 0);
+		for (int pass = 0, l = 0; pass < passes; pass++) {
+			// Pass 1 of a small-marker run is the extra full-resolution one; l is the level.
+			const bool small = p.small_marker_pass && pass == 1;
 			const int dim = std::max(level.cols, level.rows);
-			const double min_side = l == 0 ? p.min_side_px : p.min_side_coarse_px;
+			const double min_side = small ? p.small_min_side_px : l == 0 ? p.min_side_px : p.min_side_coarse_px;
 			if (dim < 4 * min_side)
 				break;
-			impl_->params->minMarkerPerimeterRate = 4 * min_side / dim;
+			auto &dp = *impl_->params;
+			const int win = std::max(3, (small ? p.small_thresh_win : p.thresh_win) | 1);
+			dp.adaptiveThreshWinSizeMin = dp.adaptiveThreshWinSizeMax = win;
+			dp.adaptiveThreshConstant = small ? p.small_thresh_offset : p.thresh_offset;
+			dp.minMarkerPerimeterRate = 4 * min_side / dim;
 			std::vector<std::vector<cv::Point2f>> lc;
 			std::vector<int> li;
 			cv::aruco::detectMarkers(level, impl_->dict, lc, li, impl_->params);
@@ -128,12 +135,15 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 					ids.push_back(li[k]);
 				}
 			}
+			if (p.small_marker_pass && pass == 0)
+				continue; // the small-marker pass next, on the same level
 			if (l + 1 < p.pyramid_levels) {
 				cv::Mat next;
 				cv::resize(level, next, cv::Size(level.cols / 2, level.rows / 2), 0, 0, cv::INTER_AREA);
 				level = next;
 				scale *= 2;
 			}
+			l++;
 		}
 		if (p.subpixel) {
 			// Refine within a window of about a third of a cell (at least 2 px, which is
@@ -169,7 +179,8 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 		for (int i = 0; i < 4; i++)
 			side += cv::norm(d.corners[i] - d.corners[(i + 1) % 4]);
 		d.side_px = side / 4;
-		if (!p.opencv_default && (d.side_px < p.min_side_px || !cv::isContourConvex(corners[k])))
+		const double min_side = p.small_marker_pass ? std::min(p.min_side_px, p.small_min_side_px) : p.min_side_px;
+		if (!p.opencv_default && (d.side_px < min_side || !cv::isContourConvex(corners[k])))
 			continue;
 		cv::Mat code;
 		double border = 0, margin = 0;

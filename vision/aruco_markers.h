@@ -35,6 +35,14 @@ struct ArucoParams {
 	// levels' to find).  12 px is a 4x4 marker's two pixels per cell.
 	double min_side_px = 12;
 	double min_side_coarse_px = 16;
+	// tunable: one more full-resolution pass with a small window for markers of 8-16 px a side
+	// (two or three pixels a cell), which the 15 px window misses: 20 of 20 found at 12 px where
+	// the pyramid alone finds none; it costs about as much as the pyramid again, so only the
+	// thorough preset (fiducials.h: divebuddy-tags detect) turns it on.
+	bool small_marker_pass = false;
+	int small_thresh_win = 7;
+	double small_thresh_offset = 7;
+	double small_min_side_px = 8;
 	// Corners refined to sub-pixel accuracy at full resolution (the dialog does not need it;
 	// pose and servoing do).
 	bool subpixel = true;

@@ -136,6 +136,15 @@ bool parse_families(const std::string &list, FiducialConfig &cfg, std::string &e
 	return true;
 }
 
+FiducialConfig fiducials_thorough(FiducialConfig cfg)
+{
+	cfg.aruco.small_marker_pass = true;
+	cfg.apriltag.quad_decimate = 1.0f;
+	cfg.apriltag.quad_sigma = 0.0f;
+	cfg.apriltag.min_cluster_pixels = 5;
+	return cfg;
+}
+
 struct Fiducials::Impl {
 	FiducialConfig cfg;
 	std::vector<std::unique_ptr<ArucoMarkers>> aruco; // one per dictionary, in the config's order

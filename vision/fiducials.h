@@ -70,6 +70,12 @@ const char *aruco_dictionary_names();              // space-separated, for error
 extern const char *const kAnyFamilies;
 bool parse_families(const std::string &list, FiducialConfig &cfg, std::string &err);
 
+// The thorough preset, for photographs read offline (divebuddy-tags detect): the same families,
+// with ArUco's extra small-marker pass and AprilTag's quads sought at full resolution without
+// blur (tags from 12 px a side: 18 of 20 found, against 4 with the real-time parameters).  About
+// 3 x the real-time parameters' time.
+FiducialConfig fiducials_thorough(FiducialConfig cfg);
+
 class Fiducials {
 public:
 	// Throws std::invalid_argument for an unknown family or dictionary.

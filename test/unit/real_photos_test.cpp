@@ -206,7 +206,7 @@ TEST(RealPhotos, NoTokenInPhotographsWithoutMarkers)
 }
 
 // divebuddy-tags detect reads whatever a photograph shows (parse_families "any": ArUco 4 x 4 to
-// 7 x 7 and the original set, three AprilTag families, Fourier tags).  The two photographs with
+// 7 x 7 and the original set, three AprilTag families, Fourier tags; the thorough preset).  The two photographs with
 // markers: exactly their markers, as DICT_6X6_1000 (whose first 250 ids are DICT_6X6_250's),
 // and nothing else but DICT_4X4_50 id 17 on the cardboard box's symbols; the photographs without
 // markers: nothing but that id 17 and Fourier tags read in part (a capacitor's top: a dark ring
@@ -218,7 +218,7 @@ TEST(RealPhotos, EveryFamilyAtOnceFindsThePrintedMarkersAndNoOtherCode)
 	ASSERT_TRUE(parse_families("any", any, err)) << err;
 	ASSERT_GE(any.aruco_dictionaries.size(), 5u);
 	ASSERT_GE(any.apriltag_families.size(), 3u);
-	Fiducials fid(any);
+	Fiducials fid(fiducials_thorough(any)); // what divebuddy-tags detect reads with
 	auto stray = [](const Marker &m) {
 		return !(m.family == MarkerFamily::Aruco && m.dictionary == "DICT_4X4_50" && m.id == 17) &&
 		       !(m.family == MarkerFamily::Fourier && !m.complete && m.known_bits <= 2);

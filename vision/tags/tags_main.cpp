@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <set>
 #include <memory>
 #include <string>
 #include <sys/stat.h>
@@ -34,7 +35,7 @@ void usage(FILE *f)
 		"usage: divebuddy-tags generate [--family aruco|apriltag|fourier|all] [--tokens FILE]\n"
 		"                               [--layout sheet|flipbook|both] [--format pdf|png|both]\n"
 		"                               [--marker-mm N] [--dpi N] --out DIR\n"
-		"       divebuddy-tags detect [--families LIST] [--tokens FILE] IMAGE...\n"
+		"       divebuddy-tags detect [--families LIST] [--tokens FILE] [--fast] IMAGE...\n"
 		"       divebuddy-tags decode-fourier [--tokens FILE] IMAGE...\n"
 		"       divebuddy-tags --help\n"
 		"\n"
@@ -50,7 +51,9 @@ void usage(FILE *f)
 		"          cards': DICT_4X4_50, tag36h11, fourier) or any (default: every family a photograph\n"
 		"          is likely to show: ArUco 4x4 (DICT_4X4_50), 5x5, 6x6 and 7x7 (the _1000\n"
 		"          dictionaries, whose first ids are the smaller ones'), ARUCO_ORIGINAL, AprilTag\n"
-		"          tag36h11, tag25h9 and tagStandard41h12, and Fourier tags).\n"
+		"          tag36h11, tag25h9 and tagStandard41h12, and Fourier tags).  Markers from about 12 px\n"
+		"          a side (the thorough parameters, about 3 x slower); --fast: the vision stack's\n"
+		"          real-time parameters.\n"
 		"decode-fourier  each image's Fourier tags bit by bit: value, known, confidence, amplitude.\n"
 		"\n"
 		"Exit status: 0 done, 1 an image could not be read or a file not written, 2 usage or\n"
@@ -70,10 +73,12 @@ int bad_usage(const std::string &msg)
 struct Args {
 	std::map<std::string, std::string> opt;
 	std::vector<std::string> pos;
+	std::set<std::string> flags; // options without a value that were given
 	bool help = false;
 };
 
-bool parse_args(int argc, char **argv, const std::vector<std::string> &known, Args &a, std::string &err)
+bool parse_args(int argc, char **argv, const std::vector<std::string> &known, Args &a, std::string &err,
+		const std::vector<std::string> &known_flags = {})
 {
 	bool opts = true;
 	for (int i = 0; i < argc; i++) {
@@ -88,6 +93,17 @@ bool parse_args(int argc, char **argv, const std::vector<std::string> &known, Ar
 			size_t eq = s.find('=');
 			if (eq != std::string::npos)
 				name = s.substr(0, eq), value = s.substr(eq + 1), inline_value = true;
+			bool flag = false;
+			for (const auto &k : known_flags)
+				flag = flag || k == name;
+			if (flag) {
+				if (inline_value) {
+					err = "option '" + name + "' takes no value";
+					return false;
+				}
+				a.flags.insert(name);
+				continue;
+			}
 			bool ok = false;
 			for (const auto &k : known)
 				ok = ok || k == name;
@@ -193,7 +209,7 @@ int cmd_detect(int argc, char **argv)
 {
 	Args a;
 	std::string err;
-	if (!parse_args(argc, argv, {"--families", "--tokens"}, a, err))
+	if (!parse_args(argc, argv, {"--families", "--tokens"}, a, err, {"--fast"}))
 		return bad_usage(err);
 	if (a.help) {
 		usage(stdout);
@@ -204,6 +220,8 @@ int cmd_detect(int argc, char **argv)
 	FiducialConfig cfg;
 	if (!parse_families(get(a, "--families", "any"), cfg, err))
 		return bad_usage("--families: " + err);
+	if (!a.flags.count("--fast"))
+		cfg = fiducials_thorough(cfg);
 	TokenMap tokens;
 	bool have = false;
 	if (int rc = load_tokens(a, false, tokens, have))
