@@ -66,7 +66,9 @@ public:
 	~AprilTagMarkers();
 	AprilTagMarkers(const AprilTagMarkers &) = delete;
 	AprilTagMarkers &operator=(const AprilTagMarkers &) = delete;
-	// The tags in an 8-bit grey or BGR image, sorted by id.  Empty or odd images: none.
+	// The tags in an 8-bit grey or BGR image, sorted by id.  Empty or odd images: none.  Not
+	// reentrant: the library's detector keeps per-call state (its time profile, its worker
+	// pool); use one AprilTagMarkers per thread.
 	std::vector<AprilTagDetection> detect(const cv::Mat &image) const;
 	// A tag's image with its white margin (the family's total width), about side_px across.
 	cv::Mat render(int id, int side_px) const;

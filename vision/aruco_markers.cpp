@@ -102,6 +102,8 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 		// is kept unless a finer level found the same id at the same place.
 		cv::Mat level = grey;
 		float scale = 1;
+		// Per call, so that detect() stays const and reentrant (a copy of some 40 numbers).
+		cv::Ptr<cv::aruco::DetectorParameters> params = cv::makePtr<cv::aruco::DetectorParameters>(*impl_->params);
 		const int passes = std::max(1, p.pyramid_levels) + (p.small_marker_pass ? 1 : 0);
 		for (int pass = 0, l = 0; pass < passes; pass++) {
 			// Pass 1 of a small-marker run is the extra full-resolution one; l is the level.
@@ -110,14 +112,14 @@ std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 			const double min_side = small ? p.small_min_side_px : l == 0 ? p.min_side_px : p.min_side_coarse_px;
 			if (dim < 4 * min_side)
 				break;
-			auto &dp = *impl_->params;
+			auto &dp = *params;
 			const int win = std::max(3, (small ? p.small_thresh_win : p.thresh_win) | 1);
 			dp.adaptiveThreshWinSizeMin = dp.adaptiveThreshWinSizeMax = win;
 			dp.adaptiveThreshConstant = small ? p.small_thresh_offset : p.thresh_offset;
 			dp.minMarkerPerimeterRate = 4 * min_side / dim;
 			std::vector<std::vector<cv::Point2f>> lc;
 			std::vector<int> li;
-			cv::aruco::detectMarkers(level, impl_->dict, lc, li, impl_->params);
+			cv::aruco::detectMarkers(level, impl_->dict, lc, li, params);
 			for (size_t k = 0; k < li.size(); k++) {
 				if (lc[k].size() != 4)
 					continue;

@@ -77,6 +77,7 @@ public:
 	ArucoMarkers(const ArucoMarkers &) = delete;
 	ArucoMarkers &operator=(const ArucoMarkers &) = delete;
 	// The markers in an 8-bit grey or BGR image, sorted by id.  Empty or odd images: none.
+	// Reentrant: one detector may serve several threads.
 	std::vector<ArucoDetection> detect(const cv::Mat &image) const;
 	// A marker's image (white margin of one cell around it) for cards and tests.
 	cv::Mat render(int id, int side_px) const;

@@ -85,6 +85,7 @@ public:
 	Fiducials &operator=(const Fiducials &) = delete;
 	// Every marker of the enabled families in an 8-bit grey or BGR(A) image: ArUco, then
 	// AprilTag, then Fourier tags, each dictionary by id.  Empty, tiny or odd images give none.
+	// Not reentrant when AprilTag is enabled (apriltag_markers.h): one Fiducials per thread.
 	std::vector<Marker> detect(const cv::Mat &image) const;
 	const FiducialConfig &config() const;
 	// The family's printable image of a marker (white margin included), about side_px across,
