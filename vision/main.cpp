@@ -253,6 +253,25 @@ int run_mission(const Options &o)
 		if (!lc.connect(o.lockstep, link.port(), err))
 			return fail(1, err);
 		link.set_target(INADDR_LOOPBACK, lc.relay_port());
+		// With a camera, the frames are also read for cards: each accepted token goes to the
+		// control stack (its acknowledgement: console, OLED, STATUSTEXT) and to stdout, in
+		// lockstep, so the same scenario gives the same tokens at the same simulated times.
+		// The cards' families and the shipped token map; without it the frames are only checked.
+		std::unique_ptr<TokenPipeline> cards;
+		if (lc.has_camera()) {
+			TokenMap map;
+			const VisionConfig vc = vision_config_defaults();
+			if (map.load(vc.token_map, err)) {
+				try {
+					cards = std::make_unique<TokenPipeline>(vc.fiducials, map, vc.debounce);
+				} catch (const std::exception &e) {
+					std::fprintf(stderr, "divebuddy-vision: cards not read: %s\n", e.what());
+				}
+			} else {
+				std::fprintf(stderr, "divebuddy-vision: cards not read: %s\n", err.c_str());
+			}
+		}
+		FrameReport report;
 		uint64_t t_us, frame;
 		uint32_t incoming;
 		while (!g_stop && lc.next(t_us, incoming, frame, err)) {
@@ -264,14 +283,24 @@ int run_mission(const Options &o)
 			link.reset_sent();
 			if (!runner.finished())
 				act(link, runner, t_us, next_heartbeat_us);
-			// The camera frame of this step.  The trackers and the marker detector arrive with
-			// their issues; until then the frame is checked, so the simulator can prove the
-			// stream delivers exactly what it rendered.
+			// The camera frame of this step: checked, so the simulator can prove the stream
+			// delivers exactly what it rendered, and read for cards.
 			uint64_t seen = 0, seen_sum = 0;
 			db_frame_info info;
 			if (const uint8_t *px = frame ? lc.frame(frame, info) : nullptr) {
 				seen = frame;
 				seen_sum = db_frame_checksum(px, (size_t)info.stride * info.height);
+				if (cards) {
+					Frame f;
+					f.bgr = cv::Mat((int)info.height, (int)info.width, CV_8UC3, const_cast<uint8_t *>(px), info.stride);
+					f.timestamp_us = t_us;
+					f.seq = frame;
+					if (cards->process(f, report) && report.accepted) {
+						std::printf("[vision]  %7.2f s  %s\n", t_us * 1e-6, token_line(report.token).c_str());
+						std::fflush(stdout);
+						link.send_operator_text(SayKind::Token, report.token.token);
+					}
+				}
 			}
 			if (!lc.done(t_us, link.sent(), runner.finished(), runner.status(), seen, seen_sum, err))
 				break;

@@ -87,6 +87,21 @@ TEST(SimScenarios, PoolDiverStreamsEveryFrameIntactAndIsBitIdentical)
 	EXPECT_LE(sent, frames);
 	EXPECT_EQ(intact, sent) << "every frame must reach the vision stack unchanged:\n" << r1.out;
 	EXPECT_EQ(bad, 0) << r1.out;
+	// The three AprilTag cards the diver shows (tag36h11 3, 7 and 11: config/tokens.ini's 3, 7 and
+	// RESET), read from the rendered frames by the vision stack and acknowledged by the control
+	// stack on its console, each once and in order.
+	size_t at = 0;
+	for (const char *tok : {"TOKEN   3", "TOKEN   7", "TOKEN   RESET"}) {
+		size_t k = r1.out.find(tok, at);
+		ASSERT_NE(k, std::string::npos) << "the control stack's acknowledgement '" << tok << "' after offset " << at
+						<< ":\n" << r1.out;
+		at = k + 1;
+	}
+	size_t tokens = 0;
+	for (size_t k = 0; (k = r1.out.find(" TOKEN ", k)) != std::string::npos; k++)
+		tokens++;
+	EXPECT_EQ(tokens, 3u) << "each card once:\n" << r1.out;
+	EXPECT_NE(r1.out.find("token: RESET (apriltag 11"), std::string::npos) << r1.out;
 	// The recording: one ground-truth line per frame (after its header comments).
 	std::istringstream gt(dbtest::slurp(a.file("camera_truth.txt")));
 	long lines = 0;
