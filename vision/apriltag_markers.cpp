@@ -125,16 +125,9 @@ const char *AprilTagMarkers::known_families()
 std::vector<AprilTagDetection> AprilTagMarkers::detect(const cv::Mat &image) const
 {
 	std::vector<AprilTagDetection> out;
-	if (image.empty() || image.depth() != CV_8U || image.rows < 8 || image.cols < 8 ||
-	    (image.channels() != 1 && image.channels() != 3))
-		return out;
 	cv::Mat grey;
-	if (image.channels() == 3)
-		cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-	else if (!image.isContinuous() && image.step[0] < (size_t)image.cols)
-		grey = image.clone();
-	else
-		grey = image;
+	if (!marker_input_grey(image, grey))
+		return out;
 	image_u8_t im = {grey.cols, grey.rows, (int32_t)grey.step[0], grey.data};
 	zarray_t *dets = apriltag_detector_detect(impl_->td, &im);
 	const Impl &I = *impl_;

@@ -66,7 +66,7 @@ public:
 	~AprilTagMarkers();
 	AprilTagMarkers(const AprilTagMarkers &) = delete;
 	AprilTagMarkers &operator=(const AprilTagMarkers &) = delete;
-	// The tags in an 8-bit grey or BGR image, sorted by id.  Empty or odd images: none.  Not
+	// The tags in an 8-bit grey, BGR or BGRA image, sorted by id.  Empty or odd images: none.  Not
 	// reentrant: the library's detector keeps per-call state (its time profile, its worker
 	// pool); use one AprilTagMarkers per thread.
 	std::vector<AprilTagDetection> detect(const cv::Mat &image) const;

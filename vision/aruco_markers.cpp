@@ -84,14 +84,9 @@ void sample(const cv::Mat &grey, const std::array<cv::Point2f, 4> &c, int bits, 
 std::vector<ArucoDetection> ArucoMarkers::detect(const cv::Mat &image) const
 {
 	std::vector<ArucoDetection> out;
-	if (image.empty() || image.depth() != CV_8U || image.rows < 8 || image.cols < 8 ||
-	    (image.channels() != 1 && image.channels() != 3))
-		return out;
 	cv::Mat grey;
-	if (image.channels() == 3)
-		cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-	else
-		grey = image;
+	if (!marker_input_grey(image, grey))
+		return out;
 	std::vector<std::vector<cv::Point2f>> corners;
 	std::vector<int> ids;
 	const ArucoParams &p = impl_->p;

@@ -76,7 +76,7 @@ public:
 	~ArucoMarkers();
 	ArucoMarkers(const ArucoMarkers &) = delete;
 	ArucoMarkers &operator=(const ArucoMarkers &) = delete;
-	// The markers in an 8-bit grey or BGR image, sorted by id.  Empty or odd images: none.
+	// The markers in an 8-bit grey, BGR or BGRA image, sorted by id.  Empty or odd images: none.
 	// Reentrant: one detector may serve several threads.
 	std::vector<ArucoDetection> detect(const cv::Mat &image) const;
 	// A marker's image (white margin of one cell around it) for cards and tests.

@@ -8,6 +8,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "marker_quality.h"
+
 namespace db::vision {
 
 namespace {
@@ -185,15 +187,9 @@ const FiducialConfig &Fiducials::config() const { return impl_->cfg; }
 std::vector<Marker> Fiducials::detect(const cv::Mat &image) const
 {
 	std::vector<Marker> out;
-	if (image.empty() || image.depth() != CV_8U || image.rows < 8 || image.cols < 8)
-		return out;
 	cv::Mat grey;
-	switch (image.channels()) {
-	case 1: grey = image; break;
-	case 3: cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY); break;
-	case 4: cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY); break;
-	default: return out;
-	}
+	if (!marker_input_grey(image, grey))
+		return out;
 	auto centre_of = [](const std::array<cv::Point2f, 4> &c) {
 		// The diagonals' intersection: the projected centre of a square.
 		cv::Point2f a = c[0], b = c[2], p = c[1], q = c[3];

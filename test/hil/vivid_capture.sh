@@ -8,21 +8,7 @@
 . tools/hil/testlib.sh
 hil_need modprobe v4l2-ctl
 
-# One vivid instance with only a video capture node (node_types bit 0).  Already loaded natively
-# with other options is fine: the capture node is found by its name below.
-modprobe vivid n_devs=1 node_types=0x1 || hil_fail "modprobe vivid failed"
-
-find_node() {
-  for d in /sys/class/video4linux/video*; do
-    [ -r "$d/name" ] || continue
-    case $(cat "$d/name") in vivid-*-vid-cap) node=/dev/${d##*/}; return 0 ;; esac
-  done
-  return 1
-}
-node=
-hil_wait 20 find_node || hil_fail "no vivid video capture node in /sys/class/video4linux: $(ls /sys/class/video4linux 2>&1)"
-find_node
-hil_wait 20 test -c "$node" || hil_fail "$node is not a character device"
+hil_vivid_node # one vivid instance with only a video capture node: $node
 
 info=$(v4l2-ctl -d "$node" --info) || hil_fail "v4l2-ctl --info on $node failed"
 echo "$info"

@@ -11,18 +11,7 @@
 hil_need modprobe v4l2-ctl
 [ -x "$HIL_BIN/v4l2_source" ] || hil_fail "v4l2_source not built in $HIL_BIN"
 
-modprobe vivid n_devs=1 node_types=0x1 || hil_fail "modprobe vivid failed"
-find_node() {
-  for d in /sys/class/video4linux/video*; do
-    [ -r "$d/name" ] || continue
-    case $(cat "$d/name") in vivid-*-vid-cap) node=/dev/${d##*/}; return 0 ;; esac
-  done
-  return 1
-}
-node=
-hil_wait 20 find_node || hil_fail "no vivid video capture node: $(ls /sys/class/video4linux 2>&1)"
-find_node
-hil_wait 20 test -c "$node" || hil_fail "$node is not a character device"
+hil_vivid_node # one vivid instance with only a video capture node: $node
 v4l2-ctl -d "$node" --list-ctrls | grep -q '^ *disconnect ' ||
   hil_fail "vivid on $node has no Disconnect control: $(v4l2-ctl -d "$node" --list-ctrls 2>&1 | head -40)"
 

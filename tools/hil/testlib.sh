@@ -24,6 +24,23 @@ hil_setup() {
   a=$HIL_ARTEFACTS/$HIL_TEST
 }
 
+# hil_vivid_node: load vivid with one video capture node (node_types bit 0; already loaded with
+# other options is fine: the node is found by its name) and set node to its /dev path.
+hil_vivid_node() {
+  modprobe vivid n_devs=1 node_types=0x1 || hil_fail "modprobe vivid failed"
+  node=
+  hil_wait 20 _hil_find_vivid || hil_fail "no vivid video capture node in /sys/class/video4linux: $(ls /sys/class/video4linux 2>&1)"
+  _hil_find_vivid
+  hil_wait 20 test -c "$node" || hil_fail "$node is not a character device"
+}
+_hil_find_vivid() {
+  for _d in /sys/class/video4linux/video*; do
+    [ -r "$_d/name" ] || continue
+    case $(cat "$_d/name") in vivid-*-vid-cap) node=/dev/${_d##*/}; return 0 ;; esac
+  done
+  return 1
+}
+
 hil_fail() { # hil_fail MESSAGE...: report and end the test as failed
   echo "FAIL: $*" >&2
   exit 1
