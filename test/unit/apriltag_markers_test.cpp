@@ -74,7 +74,7 @@ TEST(AprilTagMarkers, EveryTokenTagIsFoundWithItsIdAndCornersAtEveryQuarterTurn)
 		EXPECT_GT(d[0].edge_contrast, 100);
 		EXPECT_NEAR(d[0].quality, 1.0, 1e-9);
 	}
-	EXPECT_EQ(tags, 45);
+	EXPECT_EQ(tags, 52); // config/tokens.ini's AprilTag cards
 }
 
 TEST(AprilTagMarkers, TagImagesAreTheLibrarysOwn)

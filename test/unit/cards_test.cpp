@@ -72,7 +72,8 @@ TEST(CardsLayout, EveryMappedTokenAppearsOnceOnItsPage)
 			SCOPED_TRACE(std::string(to_string(f)) + " " + to_string(l));
 			CardDocument d = layout_of(f, l);
 			const auto want = mapped(shipped_tokens(), f);
-			ASSERT_EQ(want.size(), 45u);
+			// ArUco's DICT_4X4_50 holds 45 of the tokens (config/tokens.ini); the others all 52.
+			ASSERT_EQ(want.size(), f == MarkerFamily::Aruco ? 45u : 52u);
 			std::map<int, int> seen;
 			for (const auto &c : d.cards) {
 				seen[c.id]++;
@@ -102,7 +103,7 @@ TEST(CardsLayout, EveryMappedTokenAppearsOnceOnItsPage)
 							<< d.cards[i].token << " and " << d.cards[j].token;
 					}
 			if (l == CardLayout::Sheet) {
-				EXPECT_EQ(d.pages.size(), 8u); // six 60 mm cards an A4 sheet
+				EXPECT_EQ(d.pages.size(), (want.size() + 5) / 6); // six 60 mm cards an A4 sheet
 			}
 		}
 }
@@ -522,13 +523,13 @@ TEST(CardsPrintAndPhotograph, EveryArucoCardReadsBack)
 TEST(CardsPrintAndPhotograph, EveryAprilTagCardReadsBack)
 {
 	FamilyResult r = print_and_photograph(MarkerFamily::AprilTag, 0xC0FFEE02);
-	EXPECT_EQ(r.total, 90);
+	EXPECT_EQ(r.total, 104); // 52 on the sheets, 52 in the flipbook
 	EXPECT_EQ(r.found, r.total);
 }
 
 TEST(CardsPrintAndPhotograph, EveryFourierCardReadsBackInFull)
 {
 	FamilyResult r = print_and_photograph(MarkerFamily::Fourier, 0xC0FFEE03);
-	EXPECT_EQ(r.total, 90);
+	EXPECT_EQ(r.total, 104);
 	EXPECT_EQ(r.found, r.total);
 }

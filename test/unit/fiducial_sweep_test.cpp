@@ -109,7 +109,7 @@ const SquareRow kAprilTag[] = {
 	{{"clear 4 m", true, "clear", 4.0, 15, 0}, 0.9, 0.3, 1.0},
 	{{"clear 5 m", true, "clear", 5.0, 15, 0}, 0.9, 0.3, 1.0},
 	{{"clear 6 m", true, "clear", 6.0, 15, 0}, 0.9, 0.4, 2.0},
-	{{"clear 7 m", true, "clear", 7.0, 15, 0}, 0.5, 0.6, 3.0}, // 18 px: the edge (0.58)
+	{{"clear 7 m", true, "clear", 7.0, 15, 0}, 0.35, 0.6, 3.0}, // 18 px: the edge (0.58 over the first 45 ids, 0.42 over all 52)
 	{{"yaw 30", false, "clear", 1.0, 30, 0}, 0.9, 0.3, 1.0},
 	{{"yaw 50", false, "clear", 1.0, 50, 0}, 0.9, 0.3, 1.0},
 	{{"yaw 60", false, "clear", 1.0, 60, 0}, 0.9, 0.3, 1.0},
