@@ -105,6 +105,30 @@ ParamKind param_kind(Action a)
 	}
 }
 
+std::vector<std::string> robochat_split(const std::string &text)
+{
+	std::vector<std::string> v;
+	std::string t;
+	for (char c : text + " ") {
+		if (c == ' ' || c == ',' || c == '\t' || c == '\n' || c == '\r') {
+			if (!t.empty())
+				v.push_back(t);
+			t.clear();
+		} else {
+			t += c;
+		}
+	}
+	return v;
+}
+
+std::string robochat_join(const std::vector<std::string> &tokens)
+{
+	std::string s;
+	for (const std::string &t : tokens)
+		s += (s.empty() ? "" : " ") + t;
+	return s;
+}
+
 bool robochat_lex(const std::string &raw, Token &out)
 {
 	// Upper case and spaces as underscores, so the thesis's "TURN LEFT" is TURN_LEFT.

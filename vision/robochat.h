@@ -64,6 +64,12 @@ struct Token {
 // its token; false for an unknown name.
 bool robochat_lex(const std::string &name, Token &out);
 
+// A program written out ("FORWARD, 3, PICTURE EXECUTE"): its token names, split at spaces and
+// commas, as written (robochat_lex or Vocabulary::canonical give their meaning).
+std::vector<std::string> robochat_split(const std::string &text);
+// Token names with one space between them.
+std::string robochat_join(const std::vector<std::string> &tokens);
+
 // One row of the alias table (the thesis's names, Tables 8.1-8.5, for tokens.ini's).
 struct RoboChatAlias {
 	const char *alias;
