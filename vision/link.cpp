@@ -52,6 +52,33 @@ void Link::set_target(uint32_t host, uint16_t port)
 	target_port_ = port;
 }
 
+bool link_parse_failsafe(const std::string &text, std::string &name, std::string &action)
+{
+	static const char kPrefix[] = "failsafe ";
+	static const char *const kActions[] = {"warn", "neutral", "hover", "surface", "surface open-loop",
+					       "stop all", "kill"};
+	const size_t pre = sizeof kPrefix - 1;
+	if (text.compare(0, pre, kPrefix) != 0)
+		return false;
+	const size_t colon = text.find(": ", pre);
+	if (colon == std::string::npos || colon == pre)
+		return false;
+	// The failsafe table's names: lower case, digits and '_' (failsafe_table in failsafe.c).
+	for (size_t i = pre; i < colon; i++) {
+		const char ch = text[i];
+		if (!((ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_'))
+			return false;
+	}
+	const std::string act = text.substr(colon + 2);
+	for (const char *a : kActions)
+		if (act == a) {
+			name = text.substr(pre, colon - pre);
+			action = act;
+			return true;
+		}
+	return false;
+}
+
 void Link::on_message(void *user, const mavlink_message_t *msg)
 {
 	auto *self = static_cast<Link *>(user);
@@ -63,15 +90,49 @@ void Link::on_message(void *user, const mavlink_message_t *msg)
 		r.heard = true;
 		r.armed = mavlink_msg_heartbeat_get_base_mode(msg) & MAV_MODE_FLAG_SAFETY_ARMED;
 		r.mode = (int)mavlink_msg_heartbeat_get_custom_mode(msg);
+		r.heartbeats++;
 		break;
-	case MAVLINK_MSG_ID_VFR_HUD:
+	case MAVLINK_MSG_ID_VFR_HUD: {
+		mavlink_vfr_hud_t hud;
+		mavlink_msg_vfr_hud_decode(msg, &hud);
 		r.have_depth = true;
-		r.depth_m = -mavlink_msg_vfr_hud_get_alt(msg); // ArduSub convention: alt = -depth
+		r.depth_m = -hud.alt; // ArduSub convention: alt = -depth
+		r.have_heading = true;
+		r.heading_deg = hud.heading;
 		break;
+	}
 	case MAVLINK_MSG_ID_COMMAND_ACK:
-		if (mavlink_msg_command_ack_get_command(msg) == MAV_CMD_COMPONENT_ARM_DISARM)
+		if (mavlink_msg_command_ack_get_command(msg) == MAV_CMD_COMPONENT_ARM_DISARM) {
 			r.arm_ack = mavlink_msg_command_ack_get_result(msg);
+			r.arm_acks++;
+		}
 		break;
+	case MAVLINK_MSG_ID_GPS_RAW_INT: {
+		mavlink_gps_raw_int_t g;
+		mavlink_msg_gps_raw_int_decode(msg, &g);
+		r.gps_seq++;
+		r.gps_fix_type = g.fix_type;
+		if (g.fix_type >= GPS_FIX_TYPE_2D_FIX) {
+			r.lat_deg = g.lat * 1e-7;
+			r.lon_deg = g.lon * 1e-7;
+			r.gps_alt_m = g.alt * 1e-3;
+		}
+		break;
+	}
+	case MAVLINK_MSG_ID_STATUSTEXT: {
+		mavlink_statustext_t st;
+		mavlink_msg_statustext_decode(msg, &st); // text is not NUL-terminated when full
+		r.statustext.assign(st.text, strnlen(st.text, sizeof st.text));
+		r.statustext_severity = st.severity;
+		r.statustext_seq++;
+		std::string name, action;
+		if (link_parse_failsafe(r.statustext, name, action)) {
+			r.failsafe_name = name;
+			r.failsafe_action = action;
+			r.failsafe_seq++;
+		}
+		break;
+	}
 	default:
 		break;
 	}
@@ -153,6 +214,22 @@ bool Link::send_surge(double surge)
 	mc.target = DB_MAV_SYSID;
 	mc.x = (int16_t)std::lround(surge * 1000);
 	mc.z = 500;
+	mavlink_msg_manual_control_encode_status(mav_.sysid, mav_.compid, db_mav_tx(&mav_), &msg, &mc);
+	return send(msg);
+}
+
+bool Link::send_motion(double surge, double yaw_rate)
+{
+	// NaN would be undefined in lround: it counts as no motion.
+	auto scaled = [](double v) {
+		return (int16_t)(std::isfinite(v) ? std::lround(std::clamp(v, -1.0, 1.0) * 1000) : 0);
+	};
+	mavlink_message_t msg;
+	mavlink_manual_control_t mc{};
+	mc.target = DB_MAV_SYSID;
+	mc.x = scaled(surge);
+	mc.r = scaled(yaw_rate);
+	mc.z = 500; // ArduSub's neutral heave, as send_surge
 	mavlink_msg_manual_control_encode_status(mav_.sysid, mav_.compid, db_mav_tx(&mav_), &msg, &mc);
 	return send(msg);
 }

@@ -13,6 +13,13 @@
 
 namespace db::vision {
 
+// A control-stack STATUSTEXT "failsafe NAME: ACTION" (firmware/control.c announce_failsafes): true
+// with the failsafe's name ("leak") and action ("surface"), which is one of failsafe_action_name's
+// (warn, neutral, hover, surface, surface open-loop, stop all, kill).  Anything else is false:
+// "failsafe leak cleared", and an operator line the vision stack sent that only looks like one
+// ("failsafe leak: program stopped") and comes back mirrored as STATUSTEXT.
+bool link_parse_failsafe(const std::string &text, std::string &name, std::string &action);
+
 class Link {
 public:
 	Link() = default;
@@ -37,6 +44,10 @@ public:
 	bool send_mode(int mode);
 	bool send_depth_target(double depth_m, uint64_t now_us);
 	bool send_surge(double surge);
+	// MANUAL_CONTROL with surge (x, fraction of full thrust, -1..1) and yaw rate (r, fraction of
+	// the control stack's yaw_rate_max_rad_s, -1..1, positive = to the right); values beyond are
+	// clamped.  The control stack zeroes both after [link] command_timeout_s without one.
+	bool send_motion(double surge, double yaw_rate);
 	// DIVEBUDDY_OPERATOR_TEXT to the control stack (kind: DIVEBUDDY_OPERATOR_KIND); text is cut at
 	// 50 characters (the field is not NUL-terminated when full).
 	bool send_operator_text(SayKind kind, const std::string &text);

@@ -30,6 +30,7 @@ const Syntax kSyntax[] = {
 	{"disarm", StepKind::Disarm, 0, "disarm", {}, {}},
 	{"say", StepKind::Say, 0, "say info|token|program|prompt|clear TEXT...", {}, {}},
 	{"mode", StepKind::Mode, 0, "mode idle|swim|hover|surface|walk", {}, {}},
+	{"program", StepKind::Program, 1, "program TIMEOUT_S", {1}, {3600}},
 };
 
 struct SayWord {
@@ -287,6 +288,22 @@ void MissionRunner::step(double t_s, RobotView &robot, MissionOutput &out)
 		out.say_kind = s.say_kind;
 		out.say_text = s.say_text;
 		next(t_s);
+		break;
+	case StepKind::Program:
+		// The diver programs the robot with cards and the executive runs it (vision/programmer.h;
+		// while it runs, the vision loop sends the executive's commands instead of these).
+		if (!program_armed_) {
+			program_armed_ = true;
+			programs_seen_ = robot.programs_ended;
+		}
+		hold_.surge = out.surge = 0;
+		if (robot.programs_ended != programs_seen_) {
+			program_armed_ = false;
+			next(t_s);
+		} else if (elapsed > s.arg[0]) {
+			program_armed_ = false;
+			fail("no program from the diver ran to its end within " + std::to_string((int)s.arg[0]) + " s");
+		}
 		break;
 	case StepKind::Surface:
 		hold_.depth_target_m = out.depth_target_m = 0;

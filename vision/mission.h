@@ -32,7 +32,7 @@
 
 namespace db::vision {
 
-enum class StepKind { Arm, Depth, Forward, Wait, Surface, Disarm, Say, Mode };
+enum class StepKind { Arm, Depth, Forward, Wait, Surface, Disarm, Say, Mode, Program };
 
 // say: the kinds, with the values of DIVEBUDDY_OPERATOR_KIND.
 enum class SayKind : uint8_t { Info = 0, Token = 1, Program = 2, Prompt = 3, Clear = 4 };
@@ -58,6 +58,31 @@ struct RobotView {
 	double depth_m = 0;
 	int arm_ack = -1;        // last COMMAND_ACK result for ARM_DISARM, -1 none since the request
 	int mode = -1;           // the control stack's mode (HEARTBEAT custom_mode, DIVEBUDDY_MODE)
+
+	// For the program executive (vision/executive.h).  The counters only grow: a reader keeps
+	// the last value it saw and tells a new message from a repeated look at the same one.
+	uint32_t heartbeats = 0;   // HEARTBEATs heard from the control stack
+	uint32_t arm_acks = 0;     // ARM_DISARM COMMAND_ACKs heard (arm_ack: the last one's result)
+	bool have_heading = false; // VFR_HUD heading, degrees 0..359 (the IMU's yaw, compass frame)
+	double heading_deg = 0;
+	// The surface GPS (GPS_RAW_INT, 1 Hz; fix type NO_GPS without a receiver, NO_FIX under water).
+	uint32_t gps_seq = 0;      // GPS_RAW_INTs heard
+	int gps_fix_type = 0;      // GPS_FIX_TYPE of the last one: 3 = a 3D fix
+	double lat_deg = 0, lon_deg = 0, gps_alt_m = 0; // of the last one with a fix (fix_type >= 2)
+	// STATUSTEXT: the control stack's events (modes, failsafes, refusals; and the operator text
+	// the vision stack sent, mirrored back).
+	uint32_t statustext_seq = 0; // STATUSTEXTs heard
+	int statustext_severity = -1;
+	std::string statustext;      // the last one (at most 50 characters)
+	// The last "failsafe NAME: ACTION" line (link_parse_failsafe): kept apart from statustext,
+	// because the mode change it causes is said in the same tick and would hide it.
+	uint32_t failsafe_seq = 0;   // such lines heard
+	std::string failsafe_name;   // "leak"
+	std::string failsafe_action; // "surface" (failsafe_action_name in firmware/failsafe.c)
+
+	// Not telemetry: the vision loop's own count of the diver's programs that ran to an end
+	// (vision/programmer.h), for the mission's `program` step.
+	uint32_t programs_ended = 0;
 };
 
 // What the runner wants sent this step.
@@ -93,6 +118,8 @@ private:
 	size_t index_ = 0;
 	double step_start_s_ = 0, window_start_s_ = -1, last_request_s_ = -1e9;
 	bool started_ = false, finished_ = false, advanced_ = false;
+	bool program_armed_ = false;   // the `program` step has noted programs_ended
+	uint32_t programs_seen_ = 0;
 	int status_ = 0;
 	std::string message_;
 	MissionOutput hold_{};
