@@ -144,7 +144,14 @@ $(BIN)/divebuddy-tags: $(call obj,vision/tags/tags_main.cpp) $(LIB_VISION) $(LIB
 	@echo "  LD      $@"
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
 
-PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(TAGS) $(TOOLS)
+# divebuddy-study (vision/study/study_main.cpp): the simulated user study of thesis §8.2.
+STUDY := $(BIN)/divebuddy-study
+$(BIN)/divebuddy-study: $(call obj,vision/study/study_main.cpp) $(LIB_VISION) $(LIB_COMMON)
+	@mkdir -p $(@D)
+	@echo "  LD      $@"
+	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
+
+PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(TAGS) $(STUDY) $(TOOLS)
 
 # ---- tests: one GoogleTest binary per folder of test/, every *_test.cpp in it ----------------
 TEST_DIRS := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard test/*/*_test.cpp)))))
@@ -219,7 +226,7 @@ install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/divebuddy/config/scenarios
 	install -m 0755 $(PROGRAMS) $(DESTDIR)$(PREFIX)/bin/
 	install -d $(DESTDIR)$(PREFIX)/share/divebuddy/config/missions
-	install -m 0644 config/*.ini config/*.eds $(DESTDIR)$(PREFIX)/share/divebuddy/config/
+	install -m 0644 config/*.ini config/*.eds config/*.txt $(DESTDIR)$(PREFIX)/share/divebuddy/config/
 	install -m 0644 config/missions/*.mission $(DESTDIR)$(PREFIX)/share/divebuddy/config/missions/
 	install -m 0644 config/scenarios/*.ini $(DESTDIR)$(PREFIX)/share/divebuddy/config/scenarios/
 

@@ -586,7 +586,7 @@ int main(int argc, char **argv)
 				    err);
 		if (control_pid > 0 && want_vision)
 			vision_pid = spawn({o.bindir + "/divebuddy-vision", "--lockstep", o.socket, "--mission",
-					    sc.mission, "--key", key},
+					    sc.mission, "--key", key, "--media", o.run_dir + "/missions"},
 					   err);
 		if (control_pid < 0 || (want_vision && vision_pid < 0)) {
 			std::fprintf(stderr, "divebuddy-sim: %s\n", err.c_str());

@@ -28,10 +28,12 @@
 
 #include "db_mav.h"
 #include "frame_source.h"
+#include "gestures.h"
 #include "link.h"
 #include "lockstep_client.h"
 #include "mission.h"
 #include "pipeline.h"
+#include "programmer.h"
 
 namespace {
 
@@ -59,7 +61,11 @@ void usage(FILE *f)
 		"(ArUco, AprilTag, Fourier tags) through the token map and the debouncer; each accepted\n"
 		"token is printed on stdout (\"token: PLUS (aruco 12, quality 0.87)\") and, with --target,\n"
 		"sent to the control stack (DIVEBUDDY_OPERATOR_TEXT, kind TOKEN), which shows it on the OLED\n"
-		"and its console.  Mission mode flies a scripted mission (config/missions/*.mission).\n"
+		"and its console.  The tokens are the diver's RoboChat programs: at EXECUTE the dialog weighs\n"
+		"what was read and its likely alternatives (config/robochat-corpus.txt, config/dialog.ini)\n"
+		"and runs it, or asks on the OLED to confirm it with the YES / NO cards; STOP and RESET\n"
+		"stop a running program (docs/dialog.md, docs/executive.md).  Mission mode flies a\n"
+		"scripted mission (config/missions/*.mission); its `program` step waits for the diver's.\n"
 		"\n"
 		"Camera mode (command-line flags override the config file):\n"
 		"  -c, --config FILE       configuration (config/vision.ini): [camera] [fiducials] [tokens]\n"
@@ -78,6 +84,7 @@ void usage(FILE *f)
 		"                          fps ('q' or Esc stops); without a display it says so and runs\n"
 		"                          headless\n"
 		"      --record FILE       write the annotated video (MJPG; FILE.avi) at the source's rate\n"
+		"      --no-dialog         tokens are acknowledged only: no program is weighed or run\n"
 		"\n"
 		"Mission mode:\n"
 		"  -m, --mission FILE      the mission to fly\n"
@@ -89,6 +96,8 @@ void usage(FILE *f)
 		"  -p, --port PORT         our UDP port, where telemetry comes (default 14551)\n"
 		"  -k, --key FILE          MAVLink signing key (divebuddy-keygen)\n"
 		"      --allow-unsigned    development only: no signing\n"
+		"      --media DIR         where the programs' pictures and movies go, a folder a program\n"
+		"                          (default missions)\n"
 		"  -h, --help              this text\n"
 		"\n"
 		"Exit status: camera mode 0 when the source ended (a file or image sequence) or a signal\n"
@@ -154,11 +163,13 @@ struct Options {
 	std::string config_path, camera, families, tokens, record;
 	int stable_frames = 0, gone_frames = 0; // 0: not given
 	double fps = -1;                        // < 0: not given
-	bool loop = false, no_link = false, show = false;
+	bool loop = false, no_link = false, show = false, no_dialog = false;
 	// the link
 	std::string target, key_file;
 	uint16_t port = 14551;
 	bool allow_unsigned = false;
+	// the diver's programs: where the executive's mission folders go
+	std::string media = "missions";
 };
 
 // --key or --allow-unsigned into key/keyp; 0, or the exit status.
@@ -191,16 +202,22 @@ int parse_target(const std::string &target, uint32_t &host, uint16_t &port)
 
 // ---- mission mode -------------------------------------------------------------------------------
 
-// One mission step: run the mission at t_us and send what it wants.
-void act(Link &link, MissionRunner &runner, uint64_t t_us, uint64_t &next_heartbeat_us)
+// The 1 Hz heartbeat, whoever is in charge of the robot.
+void heartbeat(Link &link, uint64_t t_us, uint64_t &next_heartbeat_us)
 {
 	link.tick(t_us);
-	MissionOutput out;
-	runner.step(t_us * 1e-6, link.robot(), out);
 	if (t_us >= next_heartbeat_us) {
 		link.send_heartbeat();
 		next_heartbeat_us = t_us + 1000000;
 	}
+}
+
+// One mission step: run the mission at t_us and send what it wants.
+void act(Link &link, MissionRunner &runner, uint64_t t_us, uint64_t &next_heartbeat_us)
+{
+	heartbeat(link, t_us, next_heartbeat_us);
+	MissionOutput out;
+	runner.step(t_us * 1e-6, link.robot(), out);
 	if (out.send_arm)
 		link.send_arm(out.arm_value);
 	if (out.send_mode >= 0)
@@ -216,6 +233,69 @@ void act(Link &link, MissionRunner &runner, uint64_t t_us, uint64_t &next_heartb
 	if (runner.finished())
 		std::printf("[vision]  %7.2f s  %s\n", t_us * 1e-6, runner.message().c_str());
 	std::fflush(stdout);
+}
+
+// What the executive wants sent this step (vision/executive.h's order), its lines printed too.
+void send_exec(Link &link, const ExecOutput &eo, uint64_t t_us)
+{
+	if (eo.send_arm)
+		link.send_arm(true);
+	if (eo.send_mode >= 0)
+		link.send_mode(eo.send_mode);
+	if (eo.send_depth)
+		link.send_depth_target(eo.depth_target_m, t_us);
+	if (eo.send_motion)
+		link.send_motion(eo.surge, eo.yaw_rate);
+	for (const ExecSay &s : eo.say) {
+		link.send_operator_text(s.kind, s.text);
+		std::printf("[vision]  %7.2f s  exec: %s\n", t_us * 1e-6, s.text.c_str());
+	}
+	if (!eo.say.empty())
+		std::fflush(stdout);
+}
+
+// A token accepted: acknowledged as before (the control stack's TOKEN line), then through the
+// dialog, whose answer goes to the display and the console.
+void on_token(Link *link, Programmer *prog, const AcceptedToken &tok, uint64_t t_us, bool stamped)
+{
+	char stamp_buf[40] = "";
+	if (stamped)
+		std::snprintf(stamp_buf, sizeof stamp_buf, "[vision]  %7.2f s  ", t_us * 1e-6);
+	const std::string stamp = stamp_buf;
+	std::printf("%s%s\n", stamp.c_str(), token_line(tok).c_str());
+	if (link)
+		link->send_operator_text(SayKind::Token, tok.token);
+	if (prog) {
+		DialogEvent ev = prog->on_token(tok.token, tok.quality, t_us * 1e-6);
+		if (!ev.console.empty()) {
+			// One line at a time, each stamped, so a decision's table reads in the log.
+			size_t a = 0;
+			while (a < ev.console.size()) {
+				size_t b = ev.console.find('\n', a);
+				if (b == std::string::npos)
+					b = ev.console.size();
+				std::printf("%sdialog: %s\n", stamp.c_str(), ev.console.substr(a, b - a).c_str());
+				a = b + 1;
+			}
+		}
+		if (link && !ev.say.empty())
+			link->send_operator_text(ev.say_kind, ev.say);
+	}
+	std::fflush(stdout);
+}
+
+// The dialog and executive for the cards (vision/programmer.h); nullptr, said why, when they
+// cannot be set up (the cards are then only acknowledged).
+std::unique_ptr<Programmer> make_programmer(const TokenMap &map, const Options &o, const std::string &camera)
+{
+	ProgrammerConfig pc;
+	pc.media.root = o.media;
+	pc.media.camera = camera;
+	std::string err;
+	std::unique_ptr<Programmer> p = Programmer::create(pc, map, err);
+	if (!p)
+		std::fprintf(stderr, "divebuddy-vision: the diver's programs will not run: %s\n", err.c_str());
+	return p;
 }
 
 int run_mission(const Options &o)
@@ -257,7 +337,10 @@ int run_mission(const Options &o)
 		// control stack (its acknowledgement: console, OLED, STATUSTEXT) and to stdout, in
 		// lockstep, so the same scenario gives the same tokens at the same simulated times.
 		// The cards' families and the shipped token map; without it the frames are only checked.
+		// The cards' programs run through the dialog and the executive; while one runs, the
+		// mission waits (its `program` step is where the diver is expected to give one).
 		std::unique_ptr<TokenPipeline> cards;
+		std::unique_ptr<Programmer> prog;
 		if (lc.has_camera()) {
 			TokenMap map;
 			const VisionConfig vc = vision_config_defaults();
@@ -267,6 +350,8 @@ int run_mission(const Options &o)
 				} catch (const std::exception &e) {
 					std::fprintf(stderr, "divebuddy-vision: cards not read: %s\n", e.what());
 				}
+				if (cards)
+					prog = make_programmer(map, o, "simulator camera");
 			} else {
 				std::fprintf(stderr, "divebuddy-vision: cards not read: %s\n", err.c_str());
 			}
@@ -281,8 +366,18 @@ int run_mission(const Options &o)
 					return fail(1, "announced telemetry did not arrive");
 			}
 			link.reset_sent();
-			if (!runner.finished())
+			bool program_runs = false;
+			if (prog) {
+				link.robot().programs_ended = prog->programs_ended();
+				ExecOutput eo;
+				prog->step(t_us * 1e-6, link.robot(), eo);
+				program_runs = prog->running();
+				send_exec(link, eo, t_us);
+			}
+			if (!runner.finished() && !program_runs)
 				act(link, runner, t_us, next_heartbeat_us);
+			else if (!runner.finished())
+				heartbeat(link, t_us, next_heartbeat_us);
 			// The camera frame of this step: checked, so the simulator can prove the stream
 			// delivers exactly what it rendered, and read for cards.
 			uint64_t seen = 0, seen_sum = 0;
@@ -295,11 +390,10 @@ int run_mission(const Options &o)
 					f.bgr = cv::Mat((int)info.height, (int)info.width, CV_8UC3, const_cast<uint8_t *>(px), info.stride);
 					f.timestamp_us = t_us;
 					f.seq = frame;
-					if (cards->process(f, report) && report.accepted) {
-						std::printf("[vision]  %7.2f s  %s\n", t_us * 1e-6, token_line(report.token).c_str());
-						std::fflush(stdout);
-						link.send_operator_text(SayKind::Token, report.token.token);
-					}
+					if (prog)
+						prog->on_frame(f.bgr, t_us * 1e-6);
+					if (cards->process(f, report) && report.accepted)
+						on_token(&link, prog.get(), report.token, t_us, true);
 				}
 			}
 			if (!lc.done(t_us, link.sent(), runner.finished(), runner.status(), seen, seen_sum, err))
@@ -489,6 +583,11 @@ int run_camera(const Options &o)
 		cl.on = true;
 		cl.start_us = mono_now_us();
 	}
+	// The diver's programs: the dialog decides, the executive runs them through the link.
+	std::unique_ptr<Programmer> prog = o.no_dialog ? nullptr : make_programmer(map, o, src->describe());
+	// RoboChat Gestures (docs/gestures.md): shapes drawn with the pen card beside the anchor card
+	// become tokens too.
+	GestureRecognizer gestures;
 	const char *kWindow = "divebuddy-vision";
 	bool show = o.show && open_window(kWindow);
 	std::fprintf(stderr, "divebuddy-vision: camera %s; %zu tokens mapped (%s); %s\n", src->describe().c_str(),
@@ -510,6 +609,17 @@ int run_camera(const Options &o)
 	FrameReport report;
 	while (!g_stop) {
 		cl.serve();
+		if (prog) {
+			// Without a link the executive hears no robot and stops any program at once.
+			ExecOutput eo;
+			const uint64_t t = mono_now_us() - cl.start_us;
+			prog->step(t * 1e-6, cl.link.robot(), eo);
+			if (cl.on)
+				send_exec(cl.link, eo, t);
+			else
+				for (const ExecSay &s : eo.say)
+					std::printf("exec: %s\n", s.text.c_str());
+		}
 		if (source_failed) {
 			// The link is kept up; the source is tried again now and then.
 			uint64_t now = mono_now_us();
@@ -603,11 +713,31 @@ int run_camera(const Options &o)
 			continue;
 		}
 		if (report.accepted) {
-			std::printf("%s\n", token_line(report.token).c_str());
-			std::fflush(stdout);
-			if (cl.on && !cl.link.send_operator_text(SayKind::Token, report.token.token))
+			errno = 0;
+			on_token(cl.on ? &cl.link : nullptr, prog.get(), report.token,
+				 prog ? mono_now_us() - cl.start_us : 0, false);
+			if (cl.on && errno && errno != EAGAIN)
 				std::fprintf(stderr, "divebuddy-vision: token %s could not be sent to %s: %s\n",
 					     report.token.token.c_str(), o.target.c_str(), std::strerror(errno));
+		}
+		if (gestures.feed(frame.timestamp_us * 1e-6, report.markers)) {
+			const GestureResult &g = gestures.result();
+			if (!g.recognised()) {
+				std::printf("gesture: none (%s)\n", g.reason.c_str());
+			} else {
+				std::printf("gesture: %s -> %s (confidence %.2f)\n", g.shape.c_str(), g.command.c_str(), g.confidence);
+				for (const std::string &t : g.tokens) {
+					AcceptedToken at;
+					at.token = t;
+					at.quality = g.confidence;
+					at.family = gestures.params().family;
+					at.marker_id = gestures.params().pen_id;
+					at.timestamp_us = frame.timestamp_us;
+					on_token(cl.on ? &cl.link : nullptr, prog.get(), at, prog ? mono_now_us() - cl.start_us : 0,
+						 false);
+				}
+			}
+			std::fflush(stdout);
 		}
 		if (show || !o.record.empty()) {
 			cv::Mat annotated = frame.bgr.clone();
@@ -672,6 +802,8 @@ int main(int argc, char **argv)
 		OPT_NO_LINK,
 		OPT_SHOW,
 		OPT_RECORD,
+		OPT_NO_DIALOG,
+		OPT_MEDIA,
 	};
 	static const option opts[] = {
 		{"mission", required_argument, nullptr, 'm'}, {"lockstep", required_argument, nullptr, 'L'},
@@ -688,6 +820,8 @@ int main(int argc, char **argv)
 		{"no-link", no_argument, nullptr, OPT_NO_LINK},
 		{"show", no_argument, nullptr, OPT_SHOW},
 		{"record", required_argument, nullptr, OPT_RECORD},
+		{"no-dialog", no_argument, nullptr, OPT_NO_DIALOG},
+		{"media", required_argument, nullptr, OPT_MEDIA},
 		{"help", no_argument, nullptr, 'h'},          {nullptr, 0, nullptr, 0},
 	};
 	bool camera_opts = false; // a camera-mode flag was given (refused with --mission)
@@ -748,6 +882,12 @@ int main(int argc, char **argv)
 			if (o.record.empty())
 				return bad_usage("--record '': expected a file, e.g. tokens.avi");
 			break;
+		case OPT_NO_DIALOG: o.no_dialog = true; camera_opts = true; break;
+		case OPT_MEDIA:
+			o.media = optarg;
+			if (o.media.empty())
+				return bad_usage("--media '': expected a folder for the mission folders, e.g. missions");
+			break;
 		case 'h': usage(stdout); return 0;
 		case ':': return bad_usage(std::string("option '") + argv[optind - 1] + "' needs a value");
 		default: return bad_usage(std::string("unknown option '") + argv[optind - 1] + "'");
@@ -759,7 +899,7 @@ int main(int argc, char **argv)
 		if (camera_opts)
 			return bad_usage("--mission flies a scripted mission without the camera: --config, --camera, "
 					 "--families, --tokens, --stable-frames, --gone-frames, --fps, --loop, --no-link, "
-					 "--show and --record are for camera mode");
+					 "--show, --record and --no-dialog are for camera mode");
 		return run_mission(o);
 	}
 	if (!camera_opts)

@@ -126,6 +126,54 @@ TEST(SimScenarios, PoolDiverStreamsEveryFrameIntactAndIsBitIdentical)
 	EXPECT_EQ(dbtest::slurp(a.file("camera_truth.txt")), dbtest::slurp(b.file("camera_truth.txt")));
 }
 
+// The diver programs the robot (thesis §8.2.5, Table 8.3): the worked error is shown first and the
+// robot asks on its OLED before running it; the diver answers NO and enters program 1, which runs
+// without a question: two pictures into the mission folder, then up and a GPS fix at the surface.
+TEST(SimScenarios, PoolProgramConfirmsTheWorkedErrorAndRunsTableProgramOne)
+{
+	TempDir dir;
+	dbtest::Result r = sim("config/scenarios/pool-program.ini", dir);
+	ASSERT_EQ(r.status, 0) << r.out << r.err;
+	// The question, on the control stack's console (and OLED), naming FOLLOW without TUNETRACKER;
+	// on the vision stack's, the question, the NO, then program 1 run as read, to its end (the two
+	// consoles reach the output each at its own pace, so each is read in its own order).
+	EXPECT_NE(r.out.find("PROMPT  CONFIRM? FOLLOW_DIVER no TUNETRACKER"), std::string::npos) << r.out;
+	size_t q = r.out.find("dialog: confirm? TURN_LEFT 9 TURN_RIGHT 3 RECORD_VIDEO 3 FOLLOW_DIVER FOLLOW_DIVER 9");
+	ASSERT_NE(q, std::string::npos) << r.out;
+	EXPECT_NE(r.out.find("FOLLOW_DIVER at token 6: as read: FOLLOW_DIVER without TUNETRACKER", q), std::string::npos)
+		<< r.out;
+	size_t no = r.out.find("dialog: NO: program dropped", q);
+	ASSERT_NE(no, std::string::npos) << r.out;
+	size_t run = r.out.find("dialog: run: FORWARD 3 TAKE_PICTURE TURN_LEFT 3 TAKE_PICTURE UP GPSFIX GPSBEARING EXECUTE", no);
+	ASSERT_NE(run, std::string::npos) << r.out;
+	size_t done = r.out.find("exec: done 7/7", run);
+	EXPECT_NE(done, std::string::npos) << r.out;
+	EXPECT_EQ(r.out.find("RECORD_VIDEO 9s"), std::string::npos) << "the unconfirmed program never ran:\n" << r.out;
+	EXPECT_NE(r.out.find("mode SURFACE (command)"), std::string::npos) << "GPSFIX surfaces:\n" << r.out;
+	EXPECT_NE(r.out.find("exec: GPS fix 13.19"), std::string::npos) << r.out;
+	// The pictures: a PNG of the camera's size and its metadata each, in the run's mission folder.
+	FILE *ls = popen(("ls -d " + dir.path + "/missions/*/").c_str(), "r");
+	ASSERT_TRUE(ls);
+	char folder[1024] = "";
+	ASSERT_TRUE(fgets(folder, sizeof folder, ls)) << "no mission folder";
+	pclose(ls);
+	folder[strcspn(folder, "\n")] = '\0';
+	for (const char *n : {"pic_0001", "pic_0002"}) {
+		const std::string png = dbtest::slurp(std::string(folder) + n + ".png");
+		EXPECT_EQ(png.rfind("\x89PNG", 0), 0u) << folder << n;
+		EXPECT_GT(png.size(), 10000u) << "a rendered frame, not a blank";
+		const std::string js = dbtest::slurp(std::string(folder) + n + ".json");
+		EXPECT_NE(js.find("\"action\": \"TAKE_PICTURE\""), std::string::npos) << js;
+		EXPECT_NE(js.find("\"width\": 720, \"height\": 480"), std::string::npos) << js;
+	}
+	const std::string mission = dbtest::slurp(std::string(folder) + "mission.json");
+	EXPECT_NE(mission.find("GPSBEARING"), std::string::npos) << mission;
+	// The robot swam the program: FORWARD 3 is 9 s at SPEED 1's surge.
+	size_t fw = r.out.find("(forward ");
+	ASSERT_NE(fw, std::string::npos) << r.out;
+	EXPECT_GT(std::stod(r.out.substr(fw + 9)), 3.0) << r.out.substr(fw, 60);
+}
+
 TEST(SimScenarios, LiveReaderGetsIntactFramesWithoutJoiningTheLockstep)
 {
 	TempDir dir;

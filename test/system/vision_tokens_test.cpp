@@ -166,9 +166,14 @@ TEST(VisionTokens, ImageSequenceWithoutLinkAcceptsExactlyTheShownCardsInOrder)
 	// The line names the marker and its quality.
 	EXPECT_NE(r.out.find("token: PLUS (aruco 12, quality "), std::string::npos) << r.out;
 	EXPECT_NE(r.out.find("token: MINUS (aruco 13, quality "), std::string::npos) << r.out;
+	// Each token line names its quality; the dialog's answers follow on lines of their own.
 	std::istringstream in(r.out);
 	std::string line;
 	while (std::getline(in, line)) {
+		if (line.rfind("token: ", 0) != 0) {
+			EXPECT_EQ(line.rfind("dialog: ", 0), 0u) << line;
+			continue;
+		}
 		double quality = -1;
 		ASSERT_EQ(std::sscanf(line.c_str() + line.find("quality ") + 8, "%lf", &quality), 1) << line;
 		EXPECT_GT(quality, 0.5) << "a clean 140 px card: " << line;
@@ -268,9 +273,11 @@ TEST(VisionTokens, AControlStackAcknowledgesEachTokenOnItsConsoleAndOled)
 		dbtest::wait_exit(control);
 		FAIL() << "divebuddy-control did not start:\n" << dbtest::slurp(d.file("control.err"));
 	}
+	// --no-dialog: the acknowledgements alone (PLUS PLUS MINUS is no program; the dialog's answers
+	// to cards are tested with programs in DiverProgramsTheRobot...).
 	auto r = run({bin("divebuddy-vision"), "--camera", "images:" + seq.path + "/*.png", "--families", "aruco",
 		      "--target", "127.0.0.1:" + std::to_string(control_port), "--port", std::to_string(vision_port),
-		      "--key", key});
+		      "--key", key, "--no-dialog"});
 	EXPECT_EQ(r.status, 0) << r.out << r.err;
 	EXPECT_EQ(joined(tokens_of(r.out)), joined(kExpected)) << r.out << r.err;
 	EXPECT_NE(r.err.find("tokens to the control stack at 127.0.0.1:" + std::to_string(control_port)), std::string::npos)
@@ -372,9 +379,11 @@ TEST(VisionTokens, ACameraThatGoesQuietKeepsTheLinkUpAndSigtermStopsCleanly)
 	};
 
 	serve(0.1, kCardA); // a first frame before it opens the ring
+	// --no-dialog: only the tokens' acknowledgements go to the control stack (PLUS MINUS is no
+	// program, and the dialog would say so).
 	pid_t vision = dbtest::start({bin("divebuddy-vision"), "--camera", "sim:" + ring_name, "--families", "aruco",
 				      "--target", "127.0.0.1:" + std::to_string(ntohs(in.sin_port)), "--port", "0",
-				      "--key", key_file},
+				      "--key", key_file, "--no-dialog"},
 				     d.file("out"), d.file("err"));
 	ASSERT_GT(vision, 0);
 	serve(1.5, kCardA);

@@ -411,6 +411,39 @@ TEST(OperatorMission, SayLinesParseIntoKindAndText)
 	EXPECT_TRUE(out.send_arm);
 }
 
+TEST(OperatorMission, ProgramStepWaitsForTheDiversProgramToEndOrTimesOut)
+{
+	dbtest::TempDir t;
+	std::string p = write_mission(t, "program 30\nprogram 5\n");
+	std::vector<db::vision::MissionStep> steps;
+	std::string err;
+	ASSERT_TRUE(db::vision::mission_load(p, steps, err)) << err;
+	ASSERT_EQ(steps.size(), 2u);
+	EXPECT_EQ(steps[0].kind, db::vision::StepKind::Program);
+	db::vision::MissionRunner run(steps);
+	db::vision::RobotView robot;
+	robot.programs_ended = 3; // programs before the step do not count
+	db::vision::MissionOutput out;
+	for (double t_s = 0; t_s < 20; t_s += 0.5) {
+		run.step(t_s, robot, out);
+		EXPECT_EQ(out.surge, 0.0);
+	}
+	EXPECT_EQ(run.index(), 0u) << "still waiting";
+	robot.programs_ended = 4;
+	run.step(20.5, robot, out);
+	EXPECT_EQ(run.index(), 1u);
+	// The second waits 5 s and fails, saying why.
+	for (double t_s = 21; t_s < 27 && !run.finished(); t_s += 0.5)
+		run.step(t_s, robot, out);
+	EXPECT_TRUE(run.finished());
+	EXPECT_EQ(run.status(), 1);
+	EXPECT_NE(run.message().find("no program from the diver"), std::string::npos) << run.message();
+	// Bad timeouts name the line.
+	p = write_mission(t, "arm\nprogram\n");
+	EXPECT_FALSE(db::vision::mission_load(p, steps, err));
+	EXPECT_NE(err.find(":2:"), std::string::npos) << err;
+}
+
 TEST(OperatorMission, BadSayLinesNameTheLine)
 {
 	struct Case {
