@@ -978,6 +978,10 @@ static void start_swimming(struct control *c)
 }
 
 /* A forward effort from any command: obeyed in SWIM and WALK (IDLE starts the swim first). */
+/* A failsafe of hover or worse holds the robot where it is: motion commands from outside (the
+ * vision stack's executive, a pilot) are not obeyed until it clears, whatever mode they find. */
+static bool motion_held(const struct control *c) { return c->fsr.action >= FSA_HOVER; }
+
 static void set_surge(struct control *c, double surge, uint64_t now_us)
 {
 	c->surge_cmd = clamp(surge, -1, 1);
@@ -1072,6 +1076,12 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 		mavlink_msg_manual_control_decode(msg, &mc);
 		if (mc.target != 0 && mc.target != c->mav.sysid)
 			break;
+		if (motion_held(c)) {
+			c->count.commands_refused++;
+			c->yaw_rate_cmd = 0;
+			c->surge_cmd = 0;
+			break;
+		}
 		c->yaw_rate_cmd = clamp(mc.r / 1000.0, -1, 1) * c->cfg->yaw_rate_max_rad_s;
 		set_surge(c, mc.x / 1000.0, now_us);
 		break;
@@ -1081,6 +1091,10 @@ void control_handle_message(struct control *c, const mavlink_message_t *msg, uin
 		mavlink_msg_set_attitude_target_decode(msg, &at);
 		if (!for_us(c, at.target_system, at.target_component))
 			break;
+		if (motion_held(c)) {
+			c->count.commands_refused++;
+			break;
+		}
 		if (!(at.type_mask & ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE)) {
 			double q[4] = {at.q[0], at.q[1], at.q[2], at.q[3]}, r, p, y;
 			double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);

@@ -139,6 +139,14 @@ int DialogEngine::evaluate(const std::vector<std::string> &read_in, const std::v
 	}
 	out.observed = observed;
 	out.decision = decision_make(out.candidates, observed, m.p.cost.decision, read);
+	if (!(z > 0) || !std::isfinite(z)) {
+		// No candidate has a probability the model can tell from zero (a model file with
+		// zeros): nothing was weighed, so ask.
+		out.decision.confirm = true;
+		out.decision.reasons.insert(out.decision.reasons.begin(),
+					    {-1, "", "the language model gives every reading probability 0"});
+		out.decision.summary = "CONFIRM? program not assessed";
+	}
 	return 0;
 }
 
@@ -358,7 +366,9 @@ DialogEvent DialogSession::feed(const std::string &token, double quality)
 		outcome->decision.summary = "CONFIRM? program not assessed";
 		outcome->decision.detail = "decision: CONFIRM: " + err + "\n";
 	}
-	if (!outcome->decision.confirm)
+	// Only the program as read is ever run, so it must be the one decided on: a decision for
+	// another reading (DecisionParams::confirm_if_differs off) asks too.
+	if (!outcome->decision.confirm && outcome->decision.chosen == outcome->observed)
 		return m.run(r.program, tokens, std::move(outcome), "");
 	m.pending = true;
 	m.pending_program = std::move(r.program);

@@ -510,9 +510,9 @@ struct Executive::Impl {
 			if (walking)
 				return skip(c, std::string(to_string(c.action)) + ": not while walking (GAIT_SWIM first)");
 			const double base = have_target ? target : r->have_depth ? r->depth_m : NAN;
-			if (std::isnan(base))
+			if (!std::isfinite(base))
 				return skip(c, std::string(to_string(c.action)) + ": no depth reading from the robot yet");
-			ramp_base = base;
+			ramp_base = std::clamp(base, 0.0, p.max_depth_m);
 			set_target(base);
 			set_mode(DIVEBUDDY_MODE_HOVER);
 			set_motion(0, 0);
@@ -644,8 +644,8 @@ struct Executive::Impl {
 			set_motion(std::clamp(sp.surge, -p.follow_max_surge, p.follow_max_surge), sp.yaw_rate);
 			if (std::isfinite(sp.depth_rate_m_s) && sp.depth_rate_m_s != 0) {
 				const double base = have_target ? target : r->have_depth ? r->depth_m : NAN;
-				if (!std::isnan(base))
-					set_target(base + sp.depth_rate_m_s * dt);
+				if (std::isfinite(base))
+					set_target(std::clamp(base, 0.0, p.max_depth_m) + sp.depth_rate_m_s * dt);
 			}
 			return;
 		}
@@ -877,6 +877,10 @@ struct Executive::Impl {
 				detail = robot.failsafe_name;
 			} else if (mode_changed && !ours(robot.mode, before)) {
 				detail = std::string("mode ") + divebuddy_mode_name(robot.mode);
+			} else if (!robot.failsafes_active.empty()) {
+				// A failsafe still acting (a program started under it, or one whose first
+				// line this stack missed): nothing is asked of the robot until it clears.
+				detail = robot.failsafes_active.front() + " active";
 			} else if (now - hb_t > p.link_timeout_s) {
 				why = Interrupt::LinkLost;
 			} else if (pending && (pending_why == Interrupt::Failsafe || pending_why == Interrupt::LinkLost)) {

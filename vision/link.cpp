@@ -95,8 +95,12 @@ void Link::on_message(void *user, const mavlink_message_t *msg)
 	case MAVLINK_MSG_ID_VFR_HUD: {
 		mavlink_vfr_hud_t hud;
 		mavlink_msg_vfr_hud_decode(msg, &hud);
-		r.have_depth = true;
-		r.depth_m = -hud.alt; // ArduSub convention: alt = -depth
+		// ArduSub convention: alt = -depth.  A reading that is not finite or not a depth a robot
+		// can be at (above 5 m in the air, below 1000 m) is not one: the last good one stays.
+		if (std::isfinite(hud.alt) && -hud.alt > -5 && -hud.alt < 1000) {
+			r.have_depth = true;
+			r.depth_m = -hud.alt;
+		}
 		r.have_heading = true;
 		r.heading_deg = hud.heading;
 		break;
@@ -130,6 +134,15 @@ void Link::on_message(void *user, const mavlink_message_t *msg)
 			r.failsafe_name = name;
 			r.failsafe_action = action;
 			r.failsafe_seq++;
+			auto &act = r.failsafes_active;
+			const bool holds = action != "warn" && action != "neutral";
+			if (holds && std::find(act.begin(), act.end(), name) == act.end() && act.size() < 32)
+				act.push_back(name);
+		} else if (r.statustext.rfind("failsafe ", 0) == 0 && r.statustext.size() > 17 &&
+			   r.statustext.compare(r.statustext.size() - 8, 8, " cleared") == 0) {
+			const std::string name = r.statustext.substr(9, r.statustext.size() - 17);
+			auto &act = r.failsafes_active;
+			act.erase(std::remove(act.begin(), act.end(), name), act.end());
 		}
 		break;
 	}

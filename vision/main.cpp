@@ -366,14 +366,24 @@ int run_mission(const Options &o)
 					return fail(1, "announced telemetry did not arrive");
 			}
 			link.reset_sent();
+			// While the diver's program runs, or the executive still closes it (HOVER asked
+			// for), the executive alone commands the robot and the mission's clock stops.
 			bool program_runs = false;
 			if (prog) {
-				link.robot().programs_ended = prog->programs_ended();
 				ExecOutput eo;
 				prog->step(t_us * 1e-6, link.robot(), eo);
-				program_runs = prog->running();
+				program_runs = prog->running() || eo.send_arm || eo.send_mode >= 0 || eo.send_depth ||
+					       eo.send_motion;
 				send_exec(link, eo, t_us);
+				RobotView &rv = link.robot();
+				rv.programs_ended = prog->programs_ended();
+				rv.program_ok = prog->last_ok();
+				rv.program_end = prog->last_end();
 			}
+			if (program_runs)
+				runner.pause(t_us * 1e-6);
+			else
+				runner.resume(t_us * 1e-6);
 			if (!runner.finished() && !program_runs)
 				act(link, runner, t_us, next_heartbeat_us);
 			else if (!runner.finished())
@@ -704,6 +714,8 @@ int run_camera(const Options &o)
 			fps = fps > 0 ? 0.9 * fps + 0.1 / dt : 1 / dt;
 		last_frame_us = now;
 
+		if (prog)
+			prog->on_frame(frame.bgr, (mono_now_us() - cl.start_us) * 1e-6); // pictures and movies
 		if (!pipeline->process(frame, report)) {
 			const uint64_t bad = pipeline->stats().bad_frames;
 			if (bad == 1 || bad % 100 == 0)

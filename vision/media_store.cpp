@@ -310,10 +310,13 @@ struct MediaStore::Impl {
 	{
 		if (folder.empty())
 			return false;
-		if (events.size() >= p.max_events)
+		if (events.size() >= p.max_events) {
+			// Counted, and written with the next event that is kept (or the program's end):
+			// a full log is not rewritten for each one it drops.
 			events_dropped++;
-		else
-			events.push_back({t_s, utc_stamp(wall(), false), text});
+			return true;
+		}
+		events.push_back({t_s, utc_stamp(wall(), false), text});
 		return write_mission();
 	}
 
@@ -635,7 +638,8 @@ void MediaStore::end_program(double t_s, const std::string &outcome)
 		return;
 	m.outcome = outcome;
 	m.ended_utc = utc_stamp(m.wall(), false);
-	m.log(t_s, "program ended: " + outcome);
+	if (!m.log(t_s, "program ended: " + outcome) || m.events_dropped)
+		m.write_mission(); // the outcome and the count of dropped events, even when the log is full
 }
 
 int MediaStore::request_picture(const MediaMeta &meta, std::string &err)

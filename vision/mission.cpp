@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "mission.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -204,6 +205,24 @@ void MissionRunner::next(double t_s)
 	begin(t_s);
 }
 
+void MissionRunner::pause(double t_s)
+{
+	if (paused_at_s_ < 0)
+		paused_at_s_ = t_s;
+}
+
+void MissionRunner::resume(double t_s)
+{
+	if (paused_at_s_ < 0)
+		return;
+	const double d = std::max(0.0, t_s - paused_at_s_);
+	paused_at_s_ = -1;
+	step_start_s_ += d;
+	if (window_start_s_ >= 0)
+		window_start_s_ += d;
+	last_request_s_ += d;
+}
+
 void MissionRunner::step(double t_s, RobotView &robot, MissionOutput &out)
 {
 	advanced_ = false;
@@ -299,7 +318,14 @@ void MissionRunner::step(double t_s, RobotView &robot, MissionOutput &out)
 		hold_.surge = out.surge = 0;
 		if (robot.programs_ended != programs_seen_) {
 			program_armed_ = false;
-			next(t_s);
+			// The program left the robot somewhere else: hold it there, not where this step
+			// found it (the next step says where to go).
+			if (robot.have_depth)
+				hold_.depth_target_m = out.depth_target_m = std::max(0.0, robot.depth_m);
+			if (!robot.program_ok)
+				fail("the diver's program ended: " + robot.program_end);
+			else
+				next(t_s);
 		} else if (elapsed > s.arg[0]) {
 			program_armed_ = false;
 			fail("no program from the diver ran to its end within " + std::to_string((int)s.arg[0]) + " s");

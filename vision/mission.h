@@ -80,9 +80,17 @@ struct RobotView {
 	std::string failsafe_name;   // "leak"
 	std::string failsafe_action; // "surface" (failsafe_action_name in firmware/failsafe.c)
 
+	// The failsafes the control stack said are acting with hover or worse ("failsafe NAME:
+	// ACTION") and has not said are cleared ("failsafe NAME cleared"), at most 32 names.  While
+	// any is, the executive starts nothing and stops what runs.
+	std::vector<std::string> failsafes_active;
+
 	// Not telemetry: the vision loop's own count of the diver's programs that ran to an end
-	// (vision/programmer.h), for the mission's `program` step.
+	// (vision/programmer.h), and how the last one ended (ok: done, or stopped by the diver's
+	// card), for the mission's `program` step.
 	uint32_t programs_ended = 0;
+	bool program_ok = true;
+	std::string program_end;
 };
 
 // What the runner wants sent this step.
@@ -109,6 +117,10 @@ public:
 	size_t size() const { return steps_.size(); }
 	// Set when the step changed in the last call (for progress lines).
 	bool advanced() const { return advanced_; }
+	// While the diver's program runs the runner is not stepped; its step's clock stops too, so a
+	// step's time limit counts only the time it had the robot.  resume(t_s) after pause(t_s).
+	void pause(double t_s);
+	void resume(double t_s);
 
 private:
 	void begin(double t_s);
@@ -119,6 +131,7 @@ private:
 	double step_start_s_ = 0, window_start_s_ = -1, last_request_s_ = -1e9;
 	bool started_ = false, finished_ = false, advanced_ = false;
 	bool program_armed_ = false;   // the `program` step has noted programs_ended
+	double paused_at_s_ = -1;      // pause() time, -1 while running
 	uint32_t programs_seen_ = 0;
 	int status_ = 0;
 	std::string message_;

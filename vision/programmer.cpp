@@ -52,17 +52,27 @@ DialogEvent Programmer::on_token(const std::string &token, double quality, doubl
 	if (ev.kind == DialogEventKind::Stop) {
 		Token tk;
 		const bool reset = robochat_lex(token, tk) && tk.kind == TokenKind::Reset;
-		m.exec->interrupt(reset ? Interrupt::ResetCard : Interrupt::StopCard, token, t_s);
+		stopped_by_card_ = m.exec->interrupt(reset ? Interrupt::ResetCard : Interrupt::StopCard, token, t_s);
 	} else if (ev.kind == DialogEventKind::Run) {
 		std::string why;
+		stopped_by_card_ = false;
 		if (!m.exec->start(ev.commands, ev.tokens, t_s, &why)) {
 			ev.kind = DialogEventKind::Error;
 			ev.say_kind = SayKind::Info;
 			ev.say = ("cannot run: " + why).substr(0, kSayTextMax);
 			ev.console = "the program cannot start: " + why;
+		} else if (!m.exec->running()) {
+			ended(m.exec->state() == ExecState::Done, m.exec->message()); // nothing to run (0 REPEAT ...)
 		}
 	}
 	return ev;
+}
+
+void Programmer::ended(bool ok, const std::string &why)
+{
+	ended_++;
+	last_ok_ = ok;
+	last_end_ = why;
 }
 
 void Programmer::on_frame(const cv::Mat &bgr, double t_s) { impl_->media->on_frame(bgr, t_s); }
@@ -73,7 +83,7 @@ void Programmer::step(double t_s, const RobotView &robot, ExecOutput &out)
 	m.exec->step(t_s, robot, out);
 	const bool running = m.exec->running();
 	if (m.was_running && !running)
-		ended_++;
+		ended(m.exec->state() == ExecState::Done || stopped_by_card_, m.exec->message());
 	m.was_running = running;
 	m.session->set_running(running);
 	// What the robot already did, for the next decisions: a tuned tracker, a GPS fix it still

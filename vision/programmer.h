@@ -60,8 +60,12 @@ public:
 
 	// A program runs (the mission's own commands must wait).
 	bool running() const;
-	// Programs that came to an end (done, interrupted or failed) since the start.
+	// Programs that came to an end (done, interrupted or failed) since the start, and how the
+	// last one ended: ok when it ran to its end or the diver stopped it with a card; not after a
+	// failsafe, a lost link or a refusal (then why).
 	uint32_t programs_ended() const { return ended_; }
+	bool last_ok() const { return last_ok_; }
+	const std::string &last_end() const { return last_end_; }
 	const Executive &executive() const;
 	const MediaStore &media() const;
 
@@ -69,7 +73,11 @@ private:
 	Programmer();
 	struct Impl;
 	std::unique_ptr<Impl> impl_;
+	void ended(bool ok, const std::string &why);
 	uint32_t ended_ = 0;
+	bool last_ok_ = true;
+	bool stopped_by_card_ = false;
+	std::string last_end_;
 };
 
 } // namespace db::vision

@@ -1841,6 +1841,21 @@ TEST_F(ExecutiveEndToEnd, ALeakFailsafeStopsTheProgramAndNothingIsSentAfterIt)
 	EXPECT_EQ(commands, 0) << "no motion, depth or mode command from the step that saw the failsafe on";
 	EXPECT_GT(others, 5) << "heartbeats go on";
 	EXPECT_EQ(c_.mode, CONTROL_MODE_SURFACE) << "the failsafe keeps the robot";
+
+	// The next program, while the leak failsafe still acts: nothing of it reaches the robot, and
+	// the control stack itself would not obey a turn sent anyway.
+	ASSERT_TRUE(ex_.start(commands_of(in, {"TURN_RIGHT", "6"}), {"TURN_RIGHT", "6"}, t_ * 1e-6));
+	const size_t before = sent_.size();
+	run(3);
+	EXPECT_NE(ex_.state(), ExecState::Running);
+	for (size_t i = before; i < sent_.size(); i++)
+		EXPECT_TRUE(sent_[i].second != MAVLINK_MSG_ID_MANUAL_CONTROL && sent_[i].second != MAVLINK_MSG_ID_COMMAND_LONG)
+			<< "a command under an active failsafe";
+	EXPECT_NE(ex_.message().find("leak active"), std::string::npos) << ex_.message();
+	link_.send_motion(0.5, 0.8);
+	run(0.2);
+	EXPECT_EQ(c_.yaw_rate_cmd, 0.0) << "the control stack holds the robot under a hover-or-worse failsafe";
+	EXPECT_EQ(c_.surge_cmd, 0.0);
 }
 
 } // namespace

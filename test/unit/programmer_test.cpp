@@ -114,6 +114,30 @@ TEST(Programmer, ACostlyProgramWaitsForYesAndCardsWhileRunningAreIgnored)
 	EXPECT_TRUE(rig.prog->running());
 }
 
+TEST(Programmer, AProgramWithNothingToRunStillEndsAndAFailsafeEndIsNotOk)
+{
+	Rig rig;
+	ASSERT_TRUE(rig.prog);
+	DialogEvent ev = rig.show("0 REPEAT FORWARD EXECUTE");
+	if (ev.kind == DialogEventKind::Confirm) // an unusual program: the model may well ask
+		ev = rig.prog->on_token("YES", 1.0, rig.t);
+	ASSERT_EQ(ev.kind, DialogEventKind::Run) << ev.console;
+	EXPECT_TRUE(ev.commands.empty());
+	EXPECT_EQ(rig.prog->programs_ended(), 1u) << "a mission waiting for it goes on";
+	EXPECT_TRUE(rig.prog->last_ok());
+
+	ev = rig.show("FORWARD 6 STOP EXECUTE");
+	ASSERT_EQ(ev.kind, DialogEventKind::Run) << ev.console;
+	rig.run(2);
+	ASSERT_TRUE(rig.prog->running());
+	rig.robot.failsafes_active = {"leak"};
+	rig.run(1);
+	EXPECT_FALSE(rig.prog->running());
+	EXPECT_EQ(rig.prog->programs_ended(), 2u);
+	EXPECT_FALSE(rig.prog->last_ok());
+	EXPECT_NE(rig.prog->last_end().find("leak"), std::string::npos) << rig.prog->last_end();
+}
+
 TEST(Programmer, ABadCorpusIsAClearErrorAtStart)
 {
 	TokenMap map;
