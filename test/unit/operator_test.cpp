@@ -471,6 +471,60 @@ void collect(void *user, const mavlink_message_t *msg)
 	static_cast<std::vector<mavlink_message_t> *>(user)->push_back(*msg);
 }
 
+// What the link believes of the control stack's telemetry: a depth that is not one is not taken,
+// and a failsafe is active from its line until it is said to be cleared.
+TEST(OperatorMission, LinkTakesOnlyPlausibleDepthsAndTracksActiveFailsafes)
+{
+	const uint8_t key[DB_MAV_KEY_BYTES] = {7};
+	const uint64_t t0 = 1700000000ull * 1000000ull;
+	db_mav control;
+	ASSERT_EQ(db_mav_init(&control, DB_MAV_SYSID, DB_MAV_COMPID_CONTROL, 0, key, false, t0), 0);
+	db::vision::Link link;
+	std::string err;
+	ASSERT_TRUE(link.open(0, true, key, false, t0, err)) << err;
+	int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+	ASSERT_GE(fd, 0);
+	sockaddr_in to{};
+	to.sin_family = AF_INET;
+	to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+	to.sin_port = htons(link.port());
+	auto deliver = [&](mavlink_message_t &msg) {
+		uint8_t buf[MAVLINK_MAX_PACKET_LEN];
+		uint16_t n = db_mav_serialize(&control, &msg, buf);
+		ASSERT_EQ(sendto(fd, buf, n, 0, (sockaddr *)&to, sizeof to), (ssize_t)n);
+		ASSERT_TRUE(link.receive(2000, t0));
+	};
+	auto depth = [&](float alt) {
+		mavlink_message_t msg;
+		mavlink_msg_vfr_hud_pack_status(DB_MAV_SYSID, DB_MAV_COMPID_CONTROL, db_mav_tx(&control), &msg, 0, 0, 90, 0,
+						alt, 0);
+		deliver(msg);
+	};
+	auto say = [&](const char *text) {
+		mavlink_message_t msg;
+		mavlink_msg_statustext_pack_status(DB_MAV_SYSID, DB_MAV_COMPID_CONTROL, db_mav_tx(&control), &msg,
+						   MAV_SEVERITY_WARNING, text, 0, 0);
+		deliver(msg);
+	};
+	const db::vision::RobotView &r = link.robot();
+	depth(-2.5f);
+	EXPECT_TRUE(r.have_depth);
+	EXPECT_FLOAT_EQ(r.depth_m, 2.5);
+	for (float bad : {INFINITY, -INFINITY, NAN, -1e6f, 20.0f})
+		depth(bad);
+	EXPECT_FLOAT_EQ(r.depth_m, 2.5) << "the last good reading stays";
+	say("failsafe leak: surface");
+	say("failsafe pilot_input: neutral"); // routine: does not hold the robot
+	say("failsafe leak: program stopped"); // the vision stack's own line, mirrored: not one
+	ASSERT_EQ(r.failsafes_active.size(), 1u);
+	EXPECT_EQ(r.failsafes_active[0], "leak");
+	say("failsafe leak: surface"); // said again: still one
+	EXPECT_EQ(r.failsafes_active.size(), 1u);
+	say("failsafe leak cleared");
+	EXPECT_TRUE(r.failsafes_active.empty());
+	close(fd);
+}
+
 TEST(OperatorMission, LinkSendsSignedOperatorText)
 {
 	const uint8_t key[DB_MAV_KEY_BYTES] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
