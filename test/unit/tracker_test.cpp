@@ -1,0 +1,208 @@
+// SPDX-License-Identifier: Apache-2.0
+//
+// The trackers against rendered sequences with known ground truth: an orange-red ellipse (the
+// diver's fins, say) moving on a textured, noisy blue-green 'water' background that darkens over
+// the sequence, with a yellow distractor in view.  Every backend runs the same suite.
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "../../vision/tracker.h"
+
+using namespace db::vision;
+
+namespace {
+
+constexpr int kW = 320, kH = 240;
+constexpr int kFrames = 60;
+const cv::Size kAxes(22, 16);                 // the target ellipse's semi-axes, px
+const cv::Scalar kTarget(40, 70, 210);        // BGR orange-red
+const cv::Scalar kDistractor(40, 200, 220);   // BGR yellow
+const cv::Scalar kWater(150, 120, 40);        // BGR blue-green
+
+struct Scene {
+	std::mt19937 rng;
+	cv::Mat texture; // CV_32FC3, fixed low-frequency variation of the water
+	cv::RNG cvrng;   // per-pixel noise, seeded from rng (cv::RNG fills a frame much faster)
+
+	explicit Scene(unsigned seed) : rng(seed), cvrng(rng())
+	{
+		cv::Mat small(kH / 20, kW / 20, CV_32FC3);
+		std::uniform_real_distribution<float> u(-30, 30);
+		for (int y = 0; y < small.rows; ++y)
+			for (int x = 0; x < small.cols; ++x)
+				small.at<cv::Vec3f>(y, x) = cv::Vec3f(u(rng), u(rng), u(rng) / 2);
+		cv::resize(small, texture, cv::Size(kW, kH), 0, 0, cv::INTER_CUBIC);
+	}
+
+	// target centre, distractor centre (none when x < 0), brightness gain 0..1
+	cv::Mat render(cv::Point2f target, cv::Point2f distractor, double gain, double angle_deg)
+	{
+		cv::Mat f(kH, kW, CV_32FC3, kWater);
+		f += texture;
+		if (distractor.x >= 0)
+			cv::ellipse(f, cv::Point(distractor), cv::Size(18, 14), 0, 0, 360, kDistractor, cv::FILLED,
+			            cv::LINE_AA);
+		cv::ellipse(f, cv::Point(target), kAxes, angle_deg, 0, 360, kTarget, cv::FILLED, cv::LINE_AA);
+		cv::GaussianBlur(f, f, cv::Size(3, 3), 0);
+		f *= gain;
+		cv::Mat noise(kH, kW, CV_32FC3);
+		cvrng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(6));
+		f += noise;
+		cv::Mat out;
+		f.convertTo(out, CV_8UC3); // saturates
+		return out;
+	}
+};
+
+// The inside of the target at c: what TUNETRACKER's centre box would hold.
+cv::Rect inner_region(cv::Point2f c)
+{
+	const int w = int(kAxes.width * 1.2), h = int(kAxes.height * 1.2);
+	return {int(c.x) - w / 2, int(c.y) - h / 2, w, h};
+}
+
+// A figure-eight starting in the centre of the view; the distractor crosses the bottom.
+cv::Point2f target_at(int i)
+{
+	const double t = double(i) / (kFrames - 1);
+	return {float(160 + 80 * std::sin(2 * CV_PI * t)), float(120 + 40 * std::sin(4 * CV_PI * t))};
+}
+cv::Point2f distractor_at(int i) { return {float(40 + 240.0 * i / (kFrames - 1)), 210.0f}; }
+double gain_at(int i) { return 1.0 - 0.45 * i / (kFrames - 1); } // a cloud, or going deeper
+
+class TrackerSuite : public ::testing::TestWithParam<std::string> {
+protected:
+	std::unique_ptr<Tracker> make()
+	{
+		std::string err;
+		auto t = tracker_create(GetParam(), err);
+		EXPECT_NE(t, nullptr) << err;
+		return t;
+	}
+};
+
+TEST_P(TrackerSuite, FollowsMovingTargetThroughBrightnessChangeAndDistractor)
+{
+	auto t = make();
+	ASSERT_NE(t, nullptr);
+	EXPECT_EQ(GetParam(), t->name());
+	for (unsigned seed : {1u, 2u, 3u}) {
+		Scene s(seed);
+		std::string err;
+		cv::Mat f0 = s.render(target_at(0), distractor_at(0), gain_at(0), 0);
+		ASSERT_TRUE(t->init(f0, inner_region(target_at(0)), err)) << err;
+		int good = 0;
+		double sum_err = 0, max_err = 0;
+		for (int i = 1; i <= kFrames; ++i) {
+			const cv::Point2f truth = target_at(i);
+			cv::Mat f = s.render(truth, distractor_at(i), gain_at(i), 3.0 * i);
+			const TrackResult r = t->track(f);
+			const double e = cv::norm(r.centre - truth);
+			sum_err += e;
+			max_err = std::max(max_err, e);
+			if (r.found && e < 0.1 * kW)
+				++good;
+			EXPECT_GE(r.confidence, 0.0);
+			EXPECT_LE(r.confidence, 1.0);
+		}
+		std::printf("  %-9s seed %u: %d/%d frames within 10%% of width, mean error %.1f px, max %.1f px\n",
+		            t->name(), seed, good, kFrames, sum_err / kFrames, max_err);
+		EXPECT_GE(good, int(0.9 * kFrames)) << t->name() << " seed " << seed << ": mean error "
+		                                     << sum_err / kFrames << " px, max " << max_err << " px";
+	}
+}
+
+TEST_P(TrackerSuite, LosesTargetThatLeavesTheFrame)
+{
+	auto t = make();
+	ASSERT_NE(t, nullptr);
+	Scene s(7);
+	std::string err;
+	auto pos = [](int i) { return cv::Point2f(160.0f + 10.0f * i, 120.0f); };
+	const cv::Point2f d(60, 60); // the distractor stays in view the whole time
+	ASSERT_TRUE(t->init(s.render(pos(0), d, 1.0, 0), inner_region(pos(0)), err)) << err;
+	// Fully out once x - 22 > 320: from i = 35.
+	constexpr int kOut = 35, kGrace = 3;
+	for (int i = 1; i < 60; ++i) {
+		const TrackResult r = t->track(s.render(pos(i), d, 1.0, 0));
+		if (i <= 8) {
+			EXPECT_TRUE(r.found) << t->name() << " lost the target at frame " << i;
+		}
+		if (i >= kOut + kGrace) {
+			EXPECT_TRUE(!r.found || r.confidence < 0.3)
+			        << t->name() << " frame " << i << ": found at " << r.centre << " conf " << r.confidence;
+		}
+	}
+}
+
+TEST_P(TrackerSuite, RejectsBadInput)
+{
+	auto t = make();
+	ASSERT_NE(t, nullptr);
+	std::string err;
+	Scene s(3);
+	const cv::Mat good = s.render(target_at(0), distractor_at(0), 1.0, 0);
+	const cv::Rect region = inner_region(target_at(0));
+
+	// Before init: nothing found, never a crash.
+	EXPECT_FALSE(t->track(good).found);
+
+	EXPECT_FALSE(t->init(cv::Mat(), region, err));
+	EXPECT_NE(err.find("empty"), std::string::npos) << err;
+	cv::Mat grey;
+	cv::cvtColor(good, grey, cv::COLOR_BGR2GRAY);
+	err.clear();
+	EXPECT_FALSE(t->init(grey, region, err));
+	EXPECT_NE(err.find("CV_8UC3"), std::string::npos) << err;
+	err.clear();
+	EXPECT_FALSE(t->init(good, cv::Rect(kW - 5, kH - 5, 20, 20), err));
+	EXPECT_NE(err.find("not inside"), std::string::npos) << err;
+	err.clear();
+	EXPECT_FALSE(t->init(good, cv::Rect(-50, -50, 10, 10), err));
+	EXPECT_FALSE(err.empty());
+	err.clear();
+	EXPECT_FALSE(t->init(good, cv::Rect(100, 100, 0, 10), err));
+	EXPECT_NE(err.find("zero-size"), std::string::npos) << err;
+	// A grey, dark region has no colour to learn.
+	cv::Mat dark(kH, kW, CV_8UC3, cv::Scalar(10, 10, 10));
+	err.clear();
+	EXPECT_FALSE(t->init(dark, region, err));
+	EXPECT_FALSE(err.empty());
+	EXPECT_FALSE(t->track(good).found);
+
+	// After a good init, bad frames are not found and do not spoil the model.
+	ASSERT_TRUE(t->init(good, region, err)) << err;
+	EXPECT_FALSE(t->track(cv::Mat()).found);
+	EXPECT_FALSE(t->track(grey).found);
+	EXPECT_FALSE(t->track(cv::Mat(kH, kW, CV_32FC3, cv::Scalar::all(0))).found);
+	EXPECT_FALSE(t->track(dark).found);
+	cv::Mat tiny(4, 4, CV_8UC3, cv::Scalar(40, 70, 210));
+	(void)t->track(tiny); // smaller than the window: any answer, no crash
+	const TrackResult r = t->track(good);
+	EXPECT_TRUE(r.found);
+	EXPECT_LT(cv::norm(r.centre - target_at(0)), 0.1 * kW);
+}
+
+INSTANTIATE_TEST_SUITE_P(All, TrackerSuite, ::testing::Values("blob", "histogram", "meanshift"),
+                         [](const auto &info) { return info.param; });
+
+TEST(TrackerFactory, NamesAndUnknown)
+{
+	std::string err;
+	for (const char *n : {"blob", "histogram", "meanshift"}) {
+		auto t = tracker_create(n, err);
+		ASSERT_NE(t, nullptr) << n << ": " << err;
+		EXPECT_STREQ(n, t->name());
+	}
+	EXPECT_EQ(tracker_create("kalman", err), nullptr);
+	for (const char *n : {"kalman", "blob", "histogram", "meanshift"})
+		EXPECT_NE(err.find(n), std::string::npos) << err;
+}
+
+} // namespace

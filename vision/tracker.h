@@ -1,0 +1,148 @@
+// SPDX-License-Identifier: Apache-2.0
+//
+// Visual trackers for following a diver (thesis §2.1.1-2.1.2, §2.2.1.1, §5.2.1): one interface and
+// three colour-based backends.
+//
+//   blob       segmentation in normalised RGB (r = R/(R+G+B), g = G/(R+G+B)) between thresholds
+//              learned as mean +- k*sigma of the target region, the largest connected component
+//              near the last position wins (thesis "Color Blob Tracking").
+//   histogram  a hue-saturation histogram of the target; fixed-size candidate windows visited in a
+//              spiral around the last position, compared by the Bhattacharyya coefficient.
+//   meanshift  back-projection of the same histogram and cv::meanShift from the last window.
+//
+// init() learns the target in a region of one frame (TUNETRACKER shows it in the centre of the
+// view); the region should lie on the target (mostly target pixels), not around it.  track() is
+// then called once per frame.  Frames are 8-bit BGR (CV_8UC3) of any size; the caller keeps
+// ownership, nothing is kept between calls but the model and the last window.
+//
+// Bad input never throws: init() returns false with the reason in err (and keeps the previous
+// model, if any); track() before a successful init() or on a bad frame returns found = false.
+// Not thread-safe: one tracker per thread.
+#ifndef DB_VISION_TRACKER_H
+#define DB_VISION_TRACKER_H
+
+#include <memory>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace db::vision {
+
+struct TrackResult {
+	bool found = false;     // the target is in view (confidence passed the backend's threshold)
+	cv::Point2f centre;     // the target's centre, pixels of the frame; last known when !found
+	cv::Rect2f box;         // its bounding box (blob) or the search window (histogram, meanshift)
+	double confidence = 0;  // 0..1, comparable within a backend, not across backends
+};
+
+class Tracker {
+public:
+	virtual ~Tracker() = default;
+	// "blob", "histogram" or "meanshift"; a static string.
+	virtual const char *name() const = 0;
+	// Learn the target in region of bgr (CV_8UC3).  false with err when the frame is empty or of
+	// another type, the region is empty or not wholly inside the frame, or it holds too few usable
+	// (coloured, not dark) pixels.  A successful init replaces the previous model.
+	virtual bool init(const cv::Mat &bgr, const cv::Rect &region, std::string &err) = 0;
+	// One frame: where the target is now.  found = false before init, on a bad frame (also one
+	// smaller than the search window), or when the target is lost (then centre/box are the last known ones and the search widens).
+	virtual TrackResult track(const cv::Mat &bgr) = 0;
+};
+
+// ---- colour blob ---------------------------------------------------------------------------------
+
+struct BlobParams {
+	double k_sigma = 2.5;          // tunable: thresholds are mean +- k_sigma * sigma of the region
+	double min_halfwidth = 0.02;   // tunable: at least this much either side of the mean (flat targets)
+	int min_sum = 40;              // tunable: pixels with R+G+B below this are too dark for colour
+	int open_px = 3;               // tunable: morphological opening (speckle) kernel, 0 = off
+	int close_px = 5;              // tunable: closing (holes) kernel, 0 = off
+	int min_area_px = 30;          // tunable: smaller components are noise
+	double search_radius_frac = 0.3; // tunable: components this far (x frame width) from the last centre are ignored
+	double min_confidence = 0.15;  // tunable: below this the target is lost
+};
+
+class BlobTracker : public Tracker {
+public:
+	explicit BlobTracker(const BlobParams &p = {});
+	~BlobTracker() override;
+	BlobTracker(const BlobTracker &) = delete;
+	BlobTracker &operator=(const BlobTracker &) = delete;
+	const char *name() const override { return "blob"; }
+	bool init(const cv::Mat &bgr, const cv::Rect &region, std::string &err) override;
+	TrackResult track(const cv::Mat &bgr) override;
+
+private:
+	struct Impl;
+	std::unique_ptr<Impl> impl_;
+};
+
+// ---- histogram + spiral search --------------------------------------------------------------------
+
+// Shared by the histogram and mean-shift trackers: the hue-saturation histogram.
+struct HsHistParams {
+	int hue_bins = 30;   // tunable: of OpenCV's 0..180 hue
+	int sat_bins = 32;   // tunable: of 0..256 saturation
+	int min_sat = 40;    // tunable: greyer pixels have no reliable hue and are left out
+	int min_val = 30;    // tunable: darker pixels likewise
+	int min_pixels = 20; // init fails when the region has fewer usable pixels than this
+};
+
+struct HistogramParams {
+	HsHistParams hist;
+	double step_frac = 0.25;  // tunable: spiral step, x the window's smaller side
+	int rings = 6;            // tunable: spiral rings while tracking (radius = rings * step)
+	int lost_rings = 20;      // tunable: rings when the target was lost (re-acquisition)
+	double accept = 0.95;     // tunable: the spiral stops at the first candidate this similar
+	double lost_below = 0.5;  // tunable: best coefficient below this = lost
+};
+
+class HistogramTracker : public Tracker {
+public:
+	explicit HistogramTracker(const HistogramParams &p = {});
+	~HistogramTracker() override;
+	HistogramTracker(const HistogramTracker &) = delete;
+	HistogramTracker &operator=(const HistogramTracker &) = delete;
+	const char *name() const override { return "histogram"; }
+	bool init(const cv::Mat &bgr, const cv::Rect &region, std::string &err) override;
+	TrackResult track(const cv::Mat &bgr) override;
+
+private:
+	struct Impl;
+	std::unique_ptr<Impl> impl_;
+};
+
+// ---- mean shift -----------------------------------------------------------------------------------
+
+struct MeanShiftParams {
+	HsHistParams hist;
+	// The window is the region scaled by this about its centre: on a uniformly coloured target a
+	// window wholly inside it has no gradient to climb, so it must reach the target's edges.
+	double window_scale = 2.0; // tunable: about the target's size when the region is its inside
+	int max_iter = 10;        // tunable: cv::meanShift iterations per frame
+	double eps_px = 1.0;      // tunable: cv::meanShift stops when the window moves less
+	double lost_below = 0.25; // tunable: window mass / learned mass below this = lost
+};
+
+class MeanShiftTracker : public Tracker {
+public:
+	explicit MeanShiftTracker(const MeanShiftParams &p = {});
+	~MeanShiftTracker() override;
+	MeanShiftTracker(const MeanShiftTracker &) = delete;
+	MeanShiftTracker &operator=(const MeanShiftTracker &) = delete;
+	const char *name() const override { return "meanshift"; }
+	bool init(const cv::Mat &bgr, const cv::Rect &region, std::string &err) override;
+	TrackResult track(const cv::Mat &bgr) override;
+
+private:
+	struct Impl;
+	std::unique_ptr<Impl> impl_;
+};
+
+// "blob", "histogram" or "meanshift" with default parameters; nullptr and err listing the names
+// otherwise.
+std::unique_ptr<Tracker> tracker_create(const std::string &name, std::string &err);
+
+} // namespace db::vision
+
+#endif // DB_VISION_TRACKER_H
