@@ -107,17 +107,27 @@ ParamKind param_kind(Action a)
 
 std::vector<std::string> robochat_split(const std::string &text)
 {
+	const bool commas = text.find(',') != std::string::npos;
+	auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
 	std::vector<std::string> v;
 	std::string t;
-	for (char c : text + " ") {
-		if (c == ' ' || c == ',' || c == '\t' || c == '\n' || c == '\r') {
-			if (!t.empty())
-				v.push_back(t);
-			t.clear();
-		} else {
+	auto flush = [&] {
+		size_t a = 0, b = t.size();
+		while (a < b && blank(t[a]))
+			a++;
+		while (b > a && blank(t[b - 1]))
+			b--;
+		if (b > a)
+			v.push_back(t.substr(a, b - a));
+		t.clear();
+	};
+	for (char c : text) {
+		if (commas ? c == ',' : blank(c))
+			flush();
+		else
 			t += c;
-		}
 	}
+	flush();
 	return v;
 }
 

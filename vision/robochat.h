@@ -64,8 +64,9 @@ struct Token {
 // its token; false for an unknown name.
 bool robochat_lex(const std::string &name, Token &out);
 
-// A program written out ("FORWARD, 3, PICTURE EXECUTE"): its token names, split at spaces and
-// commas, as written (robochat_lex or Vocabulary::canonical give their meaning).
+// A program written out: its token names as written (robochat_lex or Vocabulary::canonical give
+// their meaning).  With a comma anywhere it is split at commas only, so the thesis's tables read
+// as printed ("FORWARD, TURN LEFT, 3": "TURN LEFT" is one name); otherwise at blanks.
 std::vector<std::string> robochat_split(const std::string &text);
 // Token names with one space between them.
 std::string robochat_join(const std::vector<std::string> &tokens);

@@ -184,12 +184,7 @@ int main(int argc, char **argv)
 	    pm.user.quality_max);
 	line("dialog.marker_false_confirm_rate", mm.false_confirm_rate(), "ratio", buf);
 
-	std::vector<std::string> t82;
-	{
-		std::istringstream in(kTable82);
-		for (std::string t; in >> t;)
-			t82.push_back(t);
-	}
+	const std::vector<std::string> t82 = robochat_split(kTable82);
 	Program prog;
 	RoboChatError ce;
 	if (!robochat_compile(t82, prog, ce, p.dialog.robochat))

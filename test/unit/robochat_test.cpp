@@ -14,25 +14,11 @@ using namespace db::vision;
 
 namespace {
 
-std::vector<std::string> split(const std::string &s)
-{
-	// Comma-separated, as the thesis's tables print them ("TURN LEFT" keeps its space).
-	std::vector<std::string> out;
-	std::stringstream ss(s);
-	std::string t;
-	while (std::getline(ss, t, ',')) {
-		size_t a = t.find_first_not_of(' '), b = t.find_last_not_of(' ');
-		if (a != std::string::npos)
-			out.push_back(t.substr(a, b - a + 1));
-	}
-	return out;
-}
-
 // Feeds the tokens one at a time, as the dialog does; fails the test on any error.
 std::vector<Command> run_ok(const std::string &prog, RoboChatCompiler &c, RoboChatInterpreter &in)
 {
 	std::vector<Command> none;
-	for (const std::string &t : split(prog)) {
+	for (const std::string &t : robochat_split(prog)) {
 		FeedResult r = c.feed(t);
 		if (r.kind == FeedResult::Error) {
 			ADD_FAILURE() << prog << ": compile error at " << r.error.position << " (" << r.error.token
@@ -90,7 +76,7 @@ RoboChatError first_error(const std::string &prog, RoboChatInterpreter *in = nul
 		in = &own;
 	if (ran)
 		*ran = false;
-	for (const std::string &t : split(prog)) {
+	for (const std::string &t : robochat_split(prog)) {
 		FeedResult r = c.feed(t);
 		if (r.kind == FeedResult::Error)
 			return r.error;
@@ -441,9 +427,9 @@ TEST(RoboChatControl, ProgramListingShowsTheProgramSoFar)
 {
 	Program prog;
 	RoboChatError err;
-	ASSERT_TRUE(robochat_compile(split("2, REPEAT, FORWARD, 3, EXECUTE"), prog, err)) << err.message;
+	ASSERT_TRUE(robochat_compile(robochat_split("2, REPEAT, FORWARD, 3, EXECUTE"), prog, err)) << err.message;
 	EXPECT_EQ(prog.listing(), "0: repeat 2 else jump 4\n1: DURATION := 3\n2: FORWARD\n3: loop -2\n");
-	EXPECT_FALSE(robochat_compile(split("FORWARD, 3"), prog, err));
+	EXPECT_FALSE(robochat_compile(robochat_split("FORWARD, 3"), prog, err));
 	EXPECT_EQ(err.position, 2);
 	EXPECT_NE(err.message.find("no EXECUTE"), std::string::npos);
 }
@@ -530,7 +516,7 @@ TEST(RoboChatErrors, StepLimitBoundsEveryRun)
 	uint64_t steps = 0;
 	Program prog;
 	RoboChatError err;
-	ASSERT_TRUE(robochat_compile(split("8, 1, REPEAT, 8, 1, REPEAT, 8, 1, REPEAT, STOP, EXECUTE"),
+	ASSERT_TRUE(robochat_compile(robochat_split("8, 1, REPEAT, 8, 1, REPEAT, 8, 1, REPEAT, STOP, EXECUTE"),
 				     prog, err)) << err.message;
 	RoboChatInterpreter in;
 	CommandRecorder rec;

@@ -26,25 +26,11 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::vector<std::string> toks(const std::string &s)
-{
-	// Comma-separated, as the thesis's tables print them ("TURN LEFT" keeps its space).
-	std::vector<std::string> out;
-	std::stringstream ss(s);
-	std::string t;
-	while (std::getline(ss, t, ',')) {
-		size_t a = t.find_first_not_of(' '), b = t.find_last_not_of(' ');
-		if (a != std::string::npos)
-			out.push_back(t.substr(a, b - a + 1));
-	}
-	return out;
-}
-
 Program compile(const std::string &s)
 {
 	Program p;
 	RoboChatError e;
-	EXPECT_TRUE(robochat_compile(toks(s), p, e)) << s << ": token " << e.position << " (" << e.token << "): " << e.message;
+	EXPECT_TRUE(robochat_compile(robochat_split(s), p, e)) << s << ": token " << e.position << " (" << e.token << "): " << e.message;
 	return p;
 }
 
@@ -66,7 +52,7 @@ double value(const TaskCost &c, const char *name)
 Candidate candidate(const std::string &s, double likelihood = 1)
 {
 	Candidate c;
-	c.tokens = toks(s);
+	c.tokens = robochat_split(s);
 	c.program = compile(s);
 	c.likelihood = likelihood;
 	TaskSimulator ts;
@@ -78,7 +64,7 @@ Candidate candidate(const std::string &s, double likelihood = 1)
 Candidate synthetic(const std::string &s, double likelihood, double cost)
 {
 	Candidate c;
-	c.tokens = toks(s);
+	c.tokens = robochat_split(s);
 	c.likelihood = likelihood;
 	c.cost.ok = true;
 	c.cost.total = c.cost.risk = cost;
@@ -466,7 +452,7 @@ TEST(TaskSimThesis, EveryProgramSimulatesWithFiniteCostsAndContributionsAddUp)
 
 TEST(TaskSimThesis, Table8_2TakesABoundedNumberOfSteps)
 {
-	ASSERT_EQ(toks(kTable8_2).size(), 35u);
+	ASSERT_EQ(robochat_split(kTable8_2).size(), 35u);
 	TaskSimulator ts;
 	Program prog = compile(kTable8_2);
 	TaskCost c;
@@ -495,7 +481,7 @@ TEST(TaskSimThesis, LongProgramsAreTruncatedNotRunForever)
 	EXPECT_TRUE(c.over_limit);
 	EXPECT_LE(c.steps, uint64_t(TaskSimParams{}.max_sim_s / TaskSimParams{}.dt_s) + 2);
 	EXPECT_EQ(c.commands.size(), 100u);
-	Decision d = decision_make({Candidate{toks("x"), Program{}, 1, c}}, 0);
+	Decision d = decision_make({Candidate{robochat_split("x"), Program{}, 1, c}}, 0);
 	EXPECT_TRUE(d.confirm);
 }
 
@@ -698,7 +684,7 @@ TEST(DecisionRules, ConfirmsWhenTheChosenIsNotWhatWasRead)
 	EXPECT_NE(d4.reasons[0].why.find("not in"), std::string::npos);
 
 	// The read program does not compile (not a candidate): its tokens are diffed all the same.
-	Decision d5 = decision_make({synthetic("FORWARD, 6, EXECUTE", 1, 1)}, -1, {}, toks("FORWARD, 6, PLUS, EXECUTE"));
+	Decision d5 = decision_make({synthetic("FORWARD, 6, EXECUTE", 1, 1)}, -1, {}, robochat_split("FORWARD, 6, PLUS, EXECUTE"));
 	EXPECT_TRUE(d5.confirm);
 	EXPECT_TRUE(has_reason(d5, 2, "PLUS", "not in")) << reasons(d5);
 	// Switched off, the same choice runs without asking.
@@ -740,10 +726,10 @@ TEST(DecisionRules, NoCandidatesMeansConfirmAndSummariesFitTheOled)
 		for (char ch : x.summary)
 			EXPECT_TRUE(ch >= 32 && ch < 127) << r.id << ": " << x.summary;
 	}
-	EXPECT_EQ(decision_token_label(toks("FORWARD, 1, 2, STOP"), 0), "FORWARD 12");
-	EXPECT_EQ(decision_token_label(toks("TAKE PICTURE, 1, 0, TURN LEFT"), 3), "10 TURN LEFT");
-	EXPECT_EQ(decision_token_label(toks("PICTURE, UP"), 1), "UP");
-	EXPECT_EQ(decision_token_label(toks("DEPTH, 1, 5, FORWARD"), 0), "DEPTH 15");
+	EXPECT_EQ(decision_token_label(robochat_split("FORWARD, 1, 2, STOP"), 0), "FORWARD 12");
+	EXPECT_EQ(decision_token_label(robochat_split("TAKE PICTURE, 1, 0, TURN LEFT"), 3), "10 TURN LEFT");
+	EXPECT_EQ(decision_token_label(robochat_split("PICTURE, UP"), 1), "UP");
+	EXPECT_EQ(decision_token_label(robochat_split("DEPTH, 1, 5, FORWARD"), 0), "DEPTH 15");
 }
 
 TEST(DecisionRules, DepthLimitBlamesTheDepthToken)
