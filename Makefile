@@ -41,8 +41,8 @@ define pkg
 $(or $(shell $(PKG_CONFIG) $(2) $(1) 2>/dev/null),$(if $(filter deps clean distclean help,$(MAKECMDGOALS)),,$(error $(PKG_CONFIG) cannot find '$(1)': run 'make deps' (a cross build needs the target architecture's -dev packages and $(PKG_CONFIG)))))
 endef
 PKGS_C    := inih cairo libsocketcan libgpiod libgps
-PKGS_SIM  := ode opencv4 apriltag
-PKGS_VISION := opencv4 apriltag cairo
+PKGS_SIM  := ode opencv4 apriltag eigen3
+PKGS_VISION := opencv4 apriltag cairo eigen3
 PKGS_TEST := gtest gmock
 PKGS_BENCH := benchmark
 
