@@ -151,7 +151,22 @@ $(BIN)/divebuddy-study: $(call obj,vision/study/study_main.cpp) $(LIB_VISION) $(
 	@echo "  LD      $@"
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
 
-PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(TAGS) $(STUDY) $(TOOLS)
+# divebuddy-train (vision/train/train_main.cpp): trains the boosted tracker (docs/boosted-tracker.md).
+TRAIN := $(BIN)/divebuddy-train
+$(TRAIN): $(call obj,vision/train/train_main.cpp) $(LIB_VISION) $(LIB_COMMON)
+	@mkdir -p $(@D)
+	@echo "  LD      $@"
+	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
+
+# divebuddy-eval (vision/eval/eval_main.cpp): the tracker evaluation (docs/evaluation.md); it
+# renders its sequences with the simulator's renderer, so it links libdbsim too.
+EVALBIN := $(BIN)/divebuddy-eval
+$(EVALBIN): $(call obj,vision/eval/eval_main.cpp) $(LIB_SIM) $(LIB_VISION) $(LIB_COMMON)
+	@mkdir -p $(@D)
+	@echo "  LD      $@"
+	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_SIM) $(PKGS_VISION),--libs) $(LIBS_C) -o $@
+
+PROGRAMS := $(CONTROL) $(SIMBIN) $(VISION) $(TAGS) $(STUDY) $(TRAIN) $(EVALBIN) $(TOOLS)
 
 # ---- tests: one GoogleTest binary per folder of test/, every *_test.cpp in it ----------------
 TEST_DIRS := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard test/*/*_test.cpp)))))
@@ -187,7 +202,7 @@ $(BUILD)/hil-bin/%: $(BUILD)/obj/test/hil/%.cpp.o $(LIB_VISION) $(LIB_COMMON)
 	@$(CXX) $(LDFLAGS) $^ $(call pkg,$(PKGS_VISION),--libs) $(LIBS_C) -o $@
 
 # ---- user-facing targets -------------------------------------------------------------------
-.PHONY: all build-all deps test sim hil bench fuzz cross install clean distclean help
+.PHONY: all build-all deps test sim hil bench eval fuzz cross install clean distclean help
 
 all: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) build-all
@@ -209,6 +224,11 @@ bench: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) build-all
 	@tools/run-bench.sh $(BUILD) build/bench/results.jsonl
 
+# The trackers on the rendered sequences of config/eval (docs/evaluation.md): build/eval/.
+eval: deps
+	@$(MAKE) --no-print-directory -j$(NPROC) build-all
+	@tools/run-eval.sh $(BUILD) build/eval
+
 # Natively when this kernel has vcan, else in Debian's kernel under QEMU (TCG): tools/hil/run.
 hil: deps
 	@$(MAKE) --no-print-directory -j$(NPROC) build-all
@@ -229,15 +249,17 @@ install: all
 	install -m 0644 config/*.ini config/*.eds config/*.txt $(DESTDIR)$(PREFIX)/share/divebuddy/config/
 	install -m 0644 config/missions/*.mission $(DESTDIR)$(PREFIX)/share/divebuddy/config/missions/
 	install -m 0644 config/scenarios/*.ini $(DESTDIR)$(PREFIX)/share/divebuddy/config/scenarios/
+	install -d $(DESTDIR)$(PREFIX)/share/divebuddy/config/trackers
+	install -m 0644 config/trackers/* $(DESTDIR)$(PREFIX)/share/divebuddy/config/trackers/
 
 clean:
-	rm -rf build/host build/host-san build/i686-linux-gnu build/run build/bench
+	rm -rf build/host build/host-san build/i686-linux-gnu build/run build/bench build/eval
 
 distclean:
 	rm -rf build
 
 help:
-	@echo "targets: all test sim hil bench fuzz cross install deps clean distclean"
+	@echo "targets: all test sim hil bench eval fuzz cross install deps clean distclean"
 	@echo "options: SAN=1 (ASan/UBSan)  CROSS_COMPILE=prefix-  PREFIX=  DESTDIR=  SCENARIO=file  SPEED=N (0 = as fast as possible)"
 	@echo "         HIL=0 (make test without the HIL suite)  HIL_FLAGS='--shell' or 'test/hil/x.sh' (tools/hil/run --help)"
 

@@ -44,6 +44,8 @@ constexpr double kNear_m = 0.05;   // parts closer than this to the camera are s
 constexpr double kCardScale = 1.5; // card side / marker side: a quarter-side quiet zone
 constexpr int kCardLevels = 4;	   // texture mip levels of a card
 constexpr int kMaxParts = 24;
+constexpr int kDiverParts = 12;	   // a further diver (Scene::divers): 11 parts, no card
+constexpr int kShaftTex = 1024;	   // texels of the periodic sun-shaft profile (glare)
 
 struct V3 {
 	double x, y, z;
@@ -199,6 +201,12 @@ struct Renderer::Impl {
 	std::map<std::pair<std::string, int>, CardTex> cards;
 	Part parts[kMaxParts + 2];
 	std::vector<Part> target_parts;
+	std::vector<Part> extra_parts; // kDiverParts per Scene::divers entry
+	int extra_n[8] = {};	       // parts used by each further diver this frame (first 8 reported)
+	cv::Mat glare_layer;	       // CV_8UC3, the glare drawn before it is added (glare on only)
+	std::vector<float> shaft_tex;  // kShaftTex, periodic 0..1 profile of the sun shafts
+	double light = 1;	       // this frame's Scene::light factor
+	double lut_light = 1;	       // the factor lut4_direct was made with
 	std::vector<Part *> order;
 
 	// the frame being drawn
@@ -245,7 +253,7 @@ struct Renderer::Impl {
 			for (int k = 0; k < 3; k++) {
 				const double ck = op2.attenuation_bgr_per_m[k];
 				lut4_direct[4 * i + k] =
-				    (float)(255 * op2.surface_light * std::exp(-ck * s_m));
+				    (float)(255 * op2.surface_light * lut_light * std::exp(-ck * s_m));
 				lut4_veil[4 * i + k] =
 				    (float)(1 - std::exp(-(ck + op2.turbidity_per_m) * s_m));
 			}
@@ -299,7 +307,21 @@ struct Renderer::Impl {
 		for (const CardShow &cs : scene.cards)
 			card_texture(cs.dictionary, cs.id);
 		target_parts.resize(scene.targets.size());
-		order.reserve(kMaxParts + 2 + scene.targets.size());
+		extra_parts.resize((size_t)kDiverParts * scene.divers.size());
+		order.reserve(kMaxParts + 2 + scene.targets.size() + extra_parts.size());
+		if (scene.glare.strength > 0) {
+			glare_layer.create(H, W, CV_8UC3);
+			shaft_tex.resize(kShaftTex);
+			// a few soft sheets of different widths: a sum of raised cosines, sharpened
+			static const int freq[3] = {3, 7, 11};
+			static const double ph[3] = {0.4, 2.1, 5.0};
+			for (int i = 0; i < kShaftTex; i++) {
+				double v = 0;
+				for (int j = 0; j < 3; j++)
+					v += 0.5 + 0.5 * std::cos(2 * M_PI * freq[j] * i / kShaftTex + ph[j]);
+				shaft_tex[i] = (float)std::pow(v / 3, 4);
+			}
+		}
 	}
 
 	CardTex *card_texture(const std::string &dict, int id)
@@ -414,7 +436,7 @@ struct Renderer::Impl {
 		for (int k = 0; k < 3; k++) {
 			const double ck = op.attenuation_bgr_per_m[k];
 			const double direct =
-			    255 * op.surface_light * std::exp(-ck * (depth + d_water));
+			    255 * op.surface_light * light * std::exp(-ck * (depth + d_water));
 			const double v = 1 - std::exp(-(ck + op.turbidity_per_m) * d_water);
 			out[k] = std::min(255.0, alb[k] * shade * direct + veil[k] * v);
 		}
@@ -843,7 +865,7 @@ struct Renderer::Impl {
 		const bool beach = world.kind == WorldKind::Beach;
 		const float slope = (float)world.beach_slope, shore = (float)world.shoreline_x_m;
 		const float A_slope = slope * (ox - shore) - oz;
-		const float L = (float)(255 * world.optics.surface_light);
+		const float L = (float)(255 * world.optics.surface_light * light);
 		for (int v = 0; v < H; v++) {
 			uint8_t *row = out.ptr<uint8_t>(v);
 			const float *nrm = &ray_norm_pad[(size_t)v * Wpad];
@@ -880,10 +902,27 @@ struct Renderer::Impl {
 	int build_diver(double t_s, FrameTruth &truth, const CardShow *&card, V3 &card_c,
 			V3 &card_r, V3 &card_d, V3 &card_n)
 	{
-		const DiverSpec &ds = scene.diver;
+		return build_diver_parts(scene.diver, parts, t_s, &truth, card, card_c, card_r,
+					 card_d, card_n);
+	}
+	// A further diver (Scene::divers): the same body, no card, nothing in the truth but its box.
+	int build_other_diver(const DiverSpec &ds, Part *dst, double t_s)
+	{
+		const CardShow *card = nullptr;
+		V3 c{0, 0, 0}, r{0, 0, 0}, d{0, 0, 0}, nn{1, 0, 0};
+		return build_diver_parts(ds, dst, t_s, nullptr, card, c, r, d, nn);
+	}
+	// The parts of diver ds into dst; truth (fins, kick, heading) and the card only for the
+	// diver (truth not null).
+	int build_diver_parts(const DiverSpec &ds, Part *dst, double t_s, FrameTruth *truth,
+			      const CardShow *&card, V3 &card_c, V3 &card_r, V3 &card_d,
+			      V3 &card_n)
+	{
 		const DiverPose dp = diver_pose(ds, t_s);
-		truth.diver_kick_hz = ds.kick_hz;
-		truth.diver_yaw_rad = dp.yaw_rad;
+		if (truth) {
+			truth->diver_kick_hz = ds.kick_hz;
+			truth->diver_yaw_rad = dp.yaw_rad;
+		}
 		const double k = ds.height_m / 1.75;
 		const V3 P{dp.pos_m[0], dp.pos_m[1], dp.pos_m[2]};
 		const V3 f{std::cos(dp.yaw_rad), std::sin(dp.yaw_rad), 0}, l{-f.y, f.x, 0},
@@ -896,7 +935,7 @@ struct Renderer::Impl {
 		static const double tank_alb[3] = {0.62, 0.64, 0.66};
 		int n = 0;
 		auto ell = [&](V3 c, V3 a0, V3 a1, V3 a2, const double alb[3]) {
-			Part &p = parts[n++];
+			Part &p = dst[n++];
 			p.kind = PartKind::Ellipsoid;
 			p.c = c;
 			p.a[0] = a0;
@@ -942,11 +981,13 @@ struct Renderer::Impl {
 			ell(ankle + (0.275 * k) * fdir, (0.275 * k) * fdir, (0.11 * k) * l,
 			    (0.02 * k) * fn, fin);
 			double u, v;
-			truth.fin_tip_valid[s] = project(tip, u, v);
-			truth.fin_tip_px[s][0] = truth.fin_tip_valid[s] ? u : 0;
-			truth.fin_tip_px[s][1] = truth.fin_tip_valid[s] ? v : 0;
+			if (truth) {
+				truth->fin_tip_valid[s] = project(tip, u, v);
+				truth->fin_tip_px[s][0] = truth->fin_tip_valid[s] ? u : 0;
+				truth->fin_tip_px[s][1] = truth->fin_tip_valid[s] ? v : 0;
+			}
 		}
-		card = card_at(scene, t_s);
+		card = truth ? card_at(scene, t_s) : nullptr;
 		if (card && !card_texture(card->dictionary, card->id))
 			card = nullptr;
 		for (int s = 0; s < 2; s++) {
@@ -972,7 +1013,7 @@ struct Renderer::Impl {
 			card_n = f;
 			card_r = half * (std::cos(ta) * l + std::sin(ta) * down);
 			card_d = half * (-std::sin(ta) * l + std::cos(ta) * down);
-			Part &p = parts[n++];
+			Part &p = dst[n++];
 			p.kind = PartKind::Card;
 			p.c = card_c;
 			p.a[0] = card_r;
@@ -1106,6 +1147,73 @@ struct Renderer::Impl {
 				    cv::BORDER_TRANSPARENT);
 	}
 
+	// Surface glare (Scene::glare): glints on the underside of the surface around the camera,
+	// projected from the world (so they move with the view and flicker with the waves), and
+	// sheets of sun light slanting down from the top of the image, drifting with time.  Added
+	// to the background before the objects are painted (they are behind everything).
+	void draw_glare(double t_s, cv::Mat &out)
+	{
+		const SurfaceGlare &g = scene.glare;
+		const int W = cam.width, H = cam.height;
+		const double fade = std::exp(-std::max(0.0, -o.z) / std::max(0.1, g.fade_depth_m)) *
+				    light * world.optics.surface_light;
+		glare_layer.setTo(cv::Scalar::all(0));
+		// glints: one per surface cell, jittered, lit while sin(...) is near its peak
+		const double cell = std::max(0.1, g.glint_spacing_m);
+		const int R = (int)std::ceil(12.0 / cell); // tunable: glints up to ~12 m away
+		const long ci = (long)std::floor(o.x / cell), cj = (long)std::floor(o.y / cell);
+		const double glint = 255 * std::min(2.0, g.strength) * (1 - 0.5 * g.shafts) * fade;
+		for (long i = ci - R; i <= ci + R; i++)
+			for (long j = cj - R; j <= cj + R; j++) {
+				const uint64_t h = splitmix64(seed * 7919 + (uint64_t)(i * 92821 + j));
+				const double jx = (h & 0xffff) / 65536.0, jy = ((h >> 16) & 0xffff) / 65536.0;
+				const double ph = ((h >> 32) & 0xffff) / 65536.0 * 2 * M_PI;
+				const double w = 2 * M_PI * g.flicker_hz * (0.7 + 0.6 * ((h >> 48) & 0xff) / 255.0);
+				const double f = std::sin(w * t_s + ph);
+				if (f < 0.6)
+					continue;
+				const double x = (i + jx) * cell + 0.1 * std::sin(0.9 * t_s + ph);
+				const double y = (j + jy) * cell + 0.1 * std::cos(0.7 * t_s + ph);
+				if (!world.inside(x, y))
+					continue;
+				double u, v;
+				const V3 P{x, y, -0.01};
+				if (!project(P, u, v) || u < -20 || v < -20 || u > W + 20 || v > H + 20)
+					continue;
+				const double d = norm(P - o);
+				const double r_px = std::min(14.0, std::max(1.0, cam.fx * g.glint_size_m / d));
+				const double a = glint * std::pow((f - 0.6) / 0.4, 2);
+				double col[3];
+				for (int k = 0; k < 3; k++)
+					col[k] = a * std::exp(-world.optics.attenuation_bgr_per_m[k] * d);
+				cv::ellipse(glare_layer, cv::Point((int)std::lround(u * 16), (int)std::lround(v * 16)),
+					    cv::Size((int)std::lround(r_px * 16 * 1.6), (int)std::lround(r_px * 16)), 0, 0, 360,
+					    cv::Scalar(col[0], col[1], col[2]), cv::FILLED, cv::LINE_AA, 4);
+			}
+		cv::GaussianBlur(glare_layer, glare_layer, cv::Size(5, 5), 0);
+		// sheets: bright near the top of the image, slanted, drifting sideways
+		if (g.shafts > 0) {
+			const double peak = 255 * std::min(2.0, g.strength) * g.shafts * fade;
+			const double drift = 40 * t_s + 25 * std::sin(0.5 * t_s);
+			const int rows = (int)(0.7 * H);
+			for (int v = 0; v < rows; v++) {
+				const double fv = 1 - (double)v / rows;
+				const float a = (float)(peak * fv * fv);
+				uint8_t *p = glare_layer.ptr<uint8_t>(v);
+				const double off = 0.45 * v + drift;
+				for (int u = 0; u < W; u++) {
+					const long ti = (long)std::lround(u + off);
+					const float s = a * shaft_tex[(size_t)(((ti % kShaftTex) + kShaftTex) % kShaftTex)];
+					// warm white: more in green and red than the water's blue veil
+					p[3 * u] = sat8(p[3 * u] + 0.85f * s);
+					p[3 * u + 1] = sat8(p[3 * u + 1] + 0.95f * s);
+					p[3 * u + 2] = sat8(p[3 * u + 2] + s);
+				}
+			}
+		}
+		cv::add(out, glare_layer, out);
+	}
+
 	void render(double t_s, const CameraPose &pose, cv::Mat &out, FrameTruth &truth)
 	{
 		const int W = cam.width, H = cam.height;
@@ -1120,9 +1228,20 @@ struct Renderer::Impl {
 		for (int i = 0; i < 9; i++)
 			C[i] = (float)R[i];
 		const Optics &op = world.optics;
+		light = light_factor(scene, t_s);
+		if (!(light >= 0))
+			light = 0;
+		if (light != lut_light) { // 8192 x 3 exp: well under a millisecond
+			lut_light = light;
+			for (int i = 0; i < kLutSize; i++)
+				for (int k = 0; k < 3; k++)
+					lut4_direct[4 * i + k] = (float)(255 * op.surface_light * light *
+									  std::exp(-op.attenuation_bgr_per_m[k] *
+										   i * (double)kLutStep_m));
+		}
 		const double cam_depth = std::max(0.0, -o.z);
 		for (int k = 0; k < 3; k++) {
-			veil[k] = op.backscatter_bgr[k] * op.surface_light *
+			veil[k] = op.backscatter_bgr[k] * op.surface_light * light *
 				  std::exp(-op.attenuation_bgr_per_m[k] * cam_depth);
 			veil_f[k] = (float)veil[k];
 		}
@@ -1143,6 +1262,8 @@ struct Renderer::Impl {
 			background_pool(t_s, C, out);
 		else
 			background_sea(t_s, C, out);
+		if (scene.glare.strength > 0 && o.z < 0)
+			draw_glare(t_s, out);
 
 		// ---- objects, far to near
 		int n = 0;
@@ -1155,6 +1276,17 @@ struct Renderer::Impl {
 		order.clear();
 		for (int i = 0; i < n; i++)
 			order.push_back(&parts[i]);
+		for (size_t i = 0; i < scene.divers.size(); i++) {
+			const DiverSpec &ds = scene.divers[i];
+			Part *dst = &extra_parts[i * kDiverParts];
+			const int m = ds.path.empty() || !opt.draw_diver
+					  ? 0
+					  : build_other_diver(ds, dst, t_s);
+			if (i < 8)
+				extra_n[i] = m;
+			for (int j = 0; j < m; j++)
+				order.push_back(&dst[j]);
+		}
 		for (size_t i = 0; i < scene.targets.size(); i++) {
 			const Target &tg = scene.targets[i];
 			Part &p = target_parts[i];
@@ -1294,6 +1426,27 @@ struct Renderer::Impl {
 				if (!b.visible)
 					b.x_px = b.y_px = b.w_px = b.h_px = 0;
 			}
+			truth.targets.push_back(b);
+		}
+		for (size_t i = 0; i < scene.divers.size(); i++) {
+			const DiverSpec &ds = scene.divers[i];
+			BoxTruth b;
+			b.name = ds.name;
+			if (!ds.path.empty()) {
+				const DiverPose dp = diver_pose(ds, t_s);
+				fill_position(b, V3{dp.pos_m[0], dp.pos_m[1], dp.pos_m[2]});
+			}
+			const int m = i < 8 ? extra_n[i] : 0;
+			double bx[4] = {1e30, 1e30, -1e30, -1e30};
+			const Part *dp = i < 8 ? &extra_parts[i * kDiverParts] : nullptr;
+			for (int j = 0; j < m; j++)
+				if (dp[j].in_image)
+					for (int q = 0; q < 2; q++) {
+						bx[q] = std::min(bx[q], dp[j].vis[q]);
+						bx[q + 2] = std::max(bx[q + 2], dp[j].vis[q + 2]);
+					}
+			if (m > 0)
+				clip_box(b, bx);
 			truth.targets.push_back(b);
 		}
 

@@ -23,6 +23,7 @@ struct DiverWaypoint {
 
 struct DiverSpec {
 	bool present = false;
+	std::string name = "diver";      // Scene::divers: the name the ground truth reports it by
 	std::vector<DiverWaypoint> path;
 	double kick_hz = 1.5;            // flutter-kick frequency, the thesis's 1-2 Hz band
 	double kick_amplitude_deg = 25;  // each leg's swing about the hip, peak
@@ -53,11 +54,53 @@ struct Target {
 	double bgr[3] = {0, 0, 255};  // red
 };
 
+// Daylight over time: at t_s the surface light is this factor times World::optics.surface_light;
+// linear between keys, held before the first and after the last (clouds, the sun going behind a
+// boat, a dive light switched on).
+struct LightKey {
+	double t_s = 0;
+	double factor = 1;
+};
+
+// Surface glare (a render effect): sun glints sparkling on the underside of the surface (seen
+// where the view reaches the surface) and bright moving sheets of light slanting down from the
+// top of the image (sun shafts).  Both fade with the camera's depth.  strength 0 = off.
+struct SurfaceGlare {
+	double strength = 0;        // 0..2, peak extra brightness relative to full white
+	double glint_spacing_m = 0.5; // tunable: one glint per cell of this size on the surface
+	double glint_size_m = 0.08;   // tunable: a glint's radius on the surface
+	double flicker_hz = 1.2;      // tunable: how fast glints come and go
+	double shafts = 0.5;          // sheets' share of the strength, 0 = glints only
+	double fade_depth_m = 4;      // tunable: the effect falls as exp(-camera depth / this)
+};
+
 struct Scene {
 	DiverSpec diver;
 	std::vector<CardShow> cards;
 	std::vector<Target> targets;
+	// Further divers (no cards): drawn like the diver and reported in FrameTruth::targets after
+	// the targets, each by its DiverSpec::name ("diver2", ...).  Empty by default.
+	std::vector<DiverSpec> divers;
+	std::vector<LightKey> light; // empty: constant daylight
+	SurfaceGlare glare;          // off by default
 };
+
+// The daylight factor of s.light at t (1 when there are no keys).
+inline double light_factor(const Scene &s, double t_s)
+{
+	const std::vector<LightKey> &k = s.light;
+	if (k.empty())
+		return 1;
+	if (t_s <= k.front().t_s)
+		return k.front().factor;
+	for (size_t i = 0; i + 1 < k.size(); i++)
+		if (t_s < k[i + 1].t_s) {
+			const double dt = k[i + 1].t_s - k[i].t_s;
+			const double u = dt > 0 ? (t_s - k[i].t_s) / dt : 1;
+			return k[i].factor + u * (k[i + 1].factor - k[i].factor);
+		}
+	return k.back().factor;
+}
 
 // The diver's pose and kick phase at time t (interpolated along the path).
 struct DiverPose {

@@ -2,6 +2,9 @@
 //
 // The three colour trackers of tracker.h.
 #include "tracker.h"
+#include "boosted.h"
+#include "fourier_tracker.h"
+#include "tracker_opencv.h"
 
 #include <algorithm>
 #include <cmath>
@@ -375,6 +378,36 @@ bool MeanShiftTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::str
 		return false;
 	Impl &m = *impl_;
 	const cv::Mat keep = m.model;
+	const cv::Size ws0(std::max(1, int(std::lround(region.width * m.p.window_scale))),
+	                   std::max(1, int(std::lround(region.height * m.p.window_scale))));
+	if (m.p.background_ring > 0) {
+		// The ring between the window and the window grown by background_ring on every side.
+		const cv::Rect frame(0, 0, bgr.cols, bgr.rows);
+		const cv::Point2f c = rect_centre(cv::Rect2f(region));
+		const cv::Rect inner = window_at(c, ws0) & frame;
+		const cv::Size os(int(std::lround(ws0.width * (1 + 2 * m.p.background_ring))),
+		                  int(std::lround(ws0.height * (1 + 2 * m.p.background_ring))));
+		const cv::Rect outer = window_at(c, os) & frame;
+		cv::Mat hsv, mask, bg;
+		hsv_and_mask(bgr(outer), m.p.hist, hsv, mask);
+		mask(inner - outer.tl()).setTo(0);
+		if (cv::countNonZero(mask) >= m.p.hist.min_pixels) {
+			hs_hist(hsv, mask, m.p.hist, bg);
+			double bmin = 0;
+			for (int i = 0; i < bg.rows; i++)
+				for (int j = 0; j < bg.cols; j++) {
+					const float b = bg.at<float>(i, j);
+					if (b > 0 && (bmin == 0 || b < bmin))
+						bmin = b;
+				}
+			for (int i = 0; i < bg.rows; i++)
+				for (int j = 0; j < bg.cols; j++) {
+					const float b = bg.at<float>(i, j);
+					if (b > bmin)
+						hist.at<float>(i, j) *= float(bmin / b);
+				}
+		}
+	}
 	cv::normalize(hist, m.model, 0, 255, cv::NORM_MINMAX);
 	m.back_project(bgr);
 	const double mass = cv::mean(m.bp(region))[0];
@@ -447,8 +480,51 @@ std::unique_ptr<Tracker> tracker_create(const std::string &name, std::string &er
 		return std::make_unique<HistogramTracker>();
 	if (name == "meanshift")
 		return std::make_unique<MeanShiftTracker>();
-	err = "unknown tracker '" + name + "' (blob, histogram, meanshift)";
+	if (name == "csrt")
+		return std::make_unique<CsrtTracker>();
+	if (name == "kcf")
+		return std::make_unique<KcfTracker>();
+	if (name == "fourier")
+		return std::make_unique<FourierTracker>();
+	if (name == "boosted")
+		return std::make_unique<BoostedTracker>();
+	std::string all;
+	for (const std::string &n : tracker_names())
+		all += (all.empty() ? "" : ", ") + n;
+	err = "unknown tracker '" + name + "' (" + all + ")";
 	return nullptr;
+}
+
+std::unique_ptr<Tracker> tracker_create(const std::string &name, const TrackerOptions &opt,
+					std::string &err)
+{
+	if (opt.fps < 0 || !std::isfinite(opt.fps)) {
+		err = "frame rate " + std::to_string(opt.fps) + ": expected a rate > 0 (or 0 for the default)";
+		return nullptr;
+	}
+	if (name == "fourier" && opt.fps > 0 && opt.model.empty()) {
+		FourierTrackerParams p;
+		p.detector.fps = opt.fps;
+		return std::make_unique<FourierTracker>(p);
+	}
+	if (name == "boosted" && !opt.model.empty()) {
+		auto b = std::make_unique<BoostedTracker>();
+		if (b->load_model(opt.model, err) != 0)
+			return nullptr;
+		return b;
+	}
+	if (!opt.model.empty()) {
+		std::unique_ptr<Tracker> t = tracker_create(name, err);
+		if (t)
+			err = "tracker '" + name + "' takes no model file (only boosted does)";
+		return nullptr;
+	}
+	return tracker_create(name, err);
+}
+
+std::vector<std::string> tracker_names()
+{
+	return {"blob", "histogram", "meanshift", "boosted", "fourier", "csrt", "kcf"};
 }
 
 } // namespace db::vision

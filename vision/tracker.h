@@ -23,6 +23,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -122,6 +123,11 @@ struct MeanShiftParams {
 	int max_iter = 10;        // tunable: cv::meanShift iterations per frame
 	double eps_px = 1.0;      // tunable: cv::meanShift stops when the window moves less
 	double lost_below = 0.25; // tunable: window mass / learned mass below this = lost
+	// Background-weighted histogram (Comaniciu, Ramesh & Meer 2003): colours common in a ring
+	// around the window (the water, the pool) are weighted down by min(1, b* / b(u)), b* the
+	// smallest non-zero background bin, so a region that holds some background does not make the
+	// window drift into the water.  The ring reaches this many window sizes out; 0 = off.
+	double background_ring = 1.0; // tunable
 };
 
 class MeanShiftTracker : public Tracker {
@@ -142,6 +148,20 @@ private:
 // "blob", "histogram" or "meanshift" with default parameters; nullptr and err listing the names
 // otherwise.
 std::unique_ptr<Tracker> tracker_create(const std::string &name, std::string &err);
+
+// What some trackers need to know besides their name.
+struct TrackerOptions {
+	double fps = 0;    // the frames' rate, Hz; 0 = the tracker's default (15).  The Fourier
+			   // tracker's kick band is in Hz, so it must know the rate.
+	std::string model; // a model file for a tracker trained offline ("boosted": divebuddy-train);
+			   // "" = none (the boosted tracker then learns from the init() frame)
+};
+// As above, with options: nullptr and err when the model cannot be loaded (file:line: why) or
+// the tracker takes no model file.
+std::unique_ptr<Tracker> tracker_create(const std::string &name, const TrackerOptions &opt,
+					std::string &err);
+// Every name tracker_create() takes, in the order tools list them (divebuddy-eval runs them all).
+std::vector<std::string> tracker_names();
 
 } // namespace db::vision
 

@@ -1,0 +1,760 @@
+// SPDX-License-Identifier: Apache-2.0
+//
+// The Fourier detector and tracker of fourier_tracker.h (thesis §4.2).  docs/fourier-tracker.md
+// derives the recursions used here.
+#include "fourier_tracker.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <complex>
+
+#include <opencv2/core/hal/intrin.hpp>
+
+#include "ukf.h"
+
+namespace db::vision {
+
+namespace {
+
+// The built-in reference spectrum (sub, kick band, high band at the default frequencies 0.5,
+// 1, 1.5, 2, 3, 4, 5, 6 Hz): the mean normalised amplitude spectrum of the best detection's
+// trajectory on a diver kicking at 1.5 Hz, 25°, swimming away from 3 m, rendered at 15 fps,
+// κ 40 x 32, λ 15 (test/bench/fourier_figures.cpp --reference prints it; 136 frames).  The
+// 3 Hz value is the kick's second harmonic (two fins in antiphase).
+struct RefPoint {
+	double hz, amp;
+};
+constexpr RefPoint kReference[] = {{0.5, 0.45}, {1.0, 0.80}, {1.5, 1.00}, {2.0, 0.77},
+                                   {3.0, 0.62}, {4.0, 0.34}, {5.0, 0.32}, {6.0, 0.36}};
+
+double reference_at(double hz)
+{
+	constexpr int n = int(sizeof kReference / sizeof kReference[0]);
+	if (hz <= kReference[0].hz)
+		return kReference[0].amp;
+	for (int i = 1; i < n; ++i)
+		if (hz <= kReference[i].hz) {
+			const double t = (hz - kReference[i - 1].hz) / (kReference[i].hz - kReference[i - 1].hz);
+			return kReference[i - 1].amp + t * (kReference[i].amp - kReference[i - 1].amp);
+		}
+	return kReference[n - 1].amp;
+}
+
+constexpr double kNoiseFloor = 0.05; // grey levels: keeps the band ratio finite on flat signals
+
+} // namespace
+
+// ==== FourierDetector ============================================================================
+
+struct FourierDetector::Impl {
+	FourierParams p;
+	// Derived from p.
+	int K = 0, k_band0 = 1, n_band = 0, k_high0 = 0, k_ratio0 = 0, n_ratio = 0;
+	double hz[kFourierMaxFreqs] = {};
+	float rot_c[kFourierMaxFreqs] = {}, rot_s[kFourierMaxFreqs] = {}; // a e^{jω}
+	float rem_c[kFourierMaxFreqs] = {}, rem_s[kFourierMaxFreqs] = {}; // a^λ e^{jωλ}
+	float a = 0, a_lam = 0;
+	double W0 = 0;                                     // Σ a^age, age < λ
+	std::complex<double> Wk[kFourierMaxFreqs];         // Σ a^age e^{jω age}
+	double ref[kFourierMaxFreqs] = {};                 // normalised to sum 1
+	double dir_v[kFourierDirections][2] = {};          // boxes per frame
+
+	// Geometry of the history.
+	int W = 0, H = 0, gw = 0, gh = 0, x0 = 0, y0 = 0, ncell = 0;
+	uint64_t n = 0; // frames in the history
+	int head = -1;  // ring slot of the newest frame
+	std::vector<float> ring;            // (λ + 1) x ncell box means
+	std::vector<float> state[2];        // [buffer] 17 x planes x ncell
+	std::vector<uint8_t> len[2];        // [buffer] 17 x ncell samples in the window
+	int cur = 0;
+	std::vector<uint16_t> acc16;
+	std::vector<uint32_t> acc32;
+	std::vector<float> best_amp;        // per box, the largest kick-band amplitude of any trajectory
+	std::vector<float> best_score;
+	std::vector<int8_t> best_dir;
+	std::vector<uint8_t> rest_pass; // the at-rest trajectory passed all tests
+	std::vector<float> best_ratio, best_sub, best_bc, rest_amp, scratch;
+	float threshold = 0;
+	std::vector<int> order, stack;
+	std::vector<uint8_t> mark;
+	std::vector<FourierDetection> dets;
+	uint64_t ops = 0;
+
+	int planes() const { return 1 + 2 * K; }
+
+	bool configure(const FourierParams &q, std::string &err)
+	{
+		if (!(q.fps > 0) || q.box_w_px < 2 || q.box_h_px < 2) {
+			err = "fps must be > 0 and the box at least 2 x 2 px";
+			return false;
+		}
+		if (q.run_length < 4 || q.run_length > 255) {
+			err = "run_length must be 4..255 frames";
+			return false;
+		}
+		if (!(q.oldest_weight > 0 && q.oldest_weight <= 1)) {
+			err = "oldest_weight must be in (0, 1]";
+			return false;
+		}
+		const double nyq = 0.5 * q.fps, top = 0.42 * q.fps;
+		if (!(q.sub_hz > 0 && q.sub_hz < q.band_lo_hz && q.band_lo_hz <= q.band_hi_hz &&
+		      q.band_hi_hz < q.high_lo_hz && q.band_hi_hz < nyq) ||
+		    q.band_steps < 1 || !(q.high_step_hz > 0)) {
+			err = "need 0 < sub_hz < band_lo_hz <= band_hi_hz < high_lo_hz, band below Nyquist, "
+			      "band_steps >= 1, high_step_hz > 0";
+			return false;
+		}
+		double f[kFourierMaxFreqs];
+		int k = 0;
+		f[k++] = q.sub_hz;
+		for (int i = 0; i < q.band_steps && k < kFourierMaxFreqs; ++i)
+			f[k++] = q.band_steps == 1 ? 0.5 * (q.band_lo_hz + q.band_hi_hz)
+			                           : q.band_lo_hz + (q.band_hi_hz - q.band_lo_hz) * i / (q.band_steps - 1);
+		const int kh = k;
+		for (double h = q.high_lo_hz; h <= top + 1e-9 && k < kFourierMaxFreqs; h += q.high_step_hz)
+			f[k++] = h;
+		int kr = kh;
+		while (kr < k && f[kr] < q.ratio_from_hz - 1e-9)
+			++kr;
+		if (k - kr < 2) {
+			err = "fewer than 2 high-band frequencies between ratio_from_hz and 0.42 fps";
+			return false;
+		}
+		if (!q.reference.empty() && int(q.reference.size()) != k) {
+			err = "reference has " + std::to_string(q.reference.size()) + " values, the analysis has " +
+			      std::to_string(k) + " frequencies";
+			return false;
+		}
+		if (q.slow_boxes < 0 || q.fast_boxes < 0 || q.row_step < 1 || q.max_detections < 0) {
+			err = "negative displacement, row_step < 1 or max_detections < 0";
+			return false;
+		}
+		p = q;
+		K = k;
+		k_band0 = 1;
+		n_band = kh - 1;
+		k_high0 = kh;
+		k_ratio0 = kr;
+		n_ratio = k - kr;
+		const int lam = p.run_length;
+		const double ad = std::pow(p.oldest_weight, 1.0 / (lam - 1));
+		a = float(ad);
+		a_lam = float(std::pow(ad, lam));
+		W0 = 0;
+		for (int i = 0; i < K; ++i) {
+			hz[i] = f[i];
+			const double w = 2 * M_PI * f[i] / p.fps;
+			rot_c[i] = float(ad * std::cos(w));
+			rot_s[i] = float(ad * std::sin(w));
+			rem_c[i] = float(std::pow(ad, lam) * std::cos(w * lam));
+			rem_s[i] = float(std::pow(ad, lam) * std::sin(w * lam));
+			Wk[i] = 0;
+			for (int age = 0; age < lam; ++age)
+				Wk[i] += std::pow(ad, age) * std::polar(1.0, w * age);
+		}
+		for (int age = 0; age < lam; ++age)
+			W0 += std::pow(ad, age);
+		double s = 0;
+		for (int i = 0; i < K; ++i)
+			s += ref[i] = p.reference.empty() ? reference_at(hz[i]) : std::max(0.0, p.reference[i]);
+		for (int i = 0; i < K; ++i)
+			ref[i] = s > 0 ? ref[i] / s : 1.0 / K;
+		for (int d = 0; d < kFourierDirections; ++d) {
+			if (d == 0) {
+				dir_v[d][0] = dir_v[d][1] = 0;
+				continue;
+			}
+			const double disp = d <= 8 ? p.slow_boxes : p.fast_boxes;
+			const double th = ((d - 1) % 8) * M_PI / 4;
+			dir_v[d][0] = disp / (lam - 1) * std::cos(th);
+			dir_v[d][1] = disp / (lam - 1) * std::sin(th);
+		}
+		W = H = 0; // the next frame starts a new history
+		return true;
+	}
+
+	void start(int w, int h)
+	{
+		W = w;
+		H = h;
+		gw = W / p.box_w_px;
+		gh = H / p.box_h_px;
+		x0 = (W - gw * p.box_w_px) / 2;
+		y0 = (H - gh * p.box_h_px) / 2;
+		ncell = gw * gh;
+		n = 0;
+		head = -1;
+		ring.assign(size_t(p.run_length + 1) * ncell, 0.f);
+		for (int b = 0; b < 2; ++b) {
+			state[b].assign(size_t(kFourierDirections) * planes() * ncell, 0.f);
+			len[b].assign(size_t(kFourierDirections) * ncell, 0);
+		}
+		acc16.assign(size_t(gw) * p.box_w_px * 3, 0);
+		acc32.assign(gw, 0);
+		best_amp.assign(ncell, 0.f);
+		best_score.assign(ncell, 0.f);
+		best_dir.assign(ncell, 0);
+		rest_pass.assign(ncell, 0);
+		best_ratio.assign(ncell, 0.f);
+		best_sub.assign(ncell, 0.f);
+		rest_amp.assign(ncell, 0.f);
+		scratch.assign(ncell, 0.f);
+		best_bc.assign(ncell, 0.f);
+		order.reserve(ncell);
+		stack.reserve(ncell);
+		mark.assign(ncell, 0);
+		dets.reserve(size_t(std::max(1, p.max_detections)));
+	}
+
+	// Mean luminance (B + G + R) / 3 of every box, one pass over the frame: each pixel row's
+	// bytes are added into 16-bit column accumulators (SIMD), which are folded into the boxes
+	// once per box row (and every 256 rows, before 16 bits could overflow).
+	void luminance(const cv::Mat &bgr, float *out)
+	{
+		const int bw = p.box_w_px, bh = p.box_h_px, span = gw * bw * 3;
+		int nrows = 0;
+		for (int r = 0; r < bh; r += p.row_step)
+			++nrows;
+		const float scale = 1.0f / (3.0f * bw * nrows);
+		uint16_t *acc = acc16.data();
+		for (int gy = 0; gy < gh; ++gy) {
+			std::fill(acc32.begin(), acc32.end(), 0u);
+			std::fill(acc16.begin(), acc16.end(), uint16_t(0));
+			int in_acc = 0;
+			auto fold = [&]() {
+				for (int gx = 0; gx < gw; ++gx) {
+					const uint16_t *a16 = acc + gx * bw * 3;
+					uint32_t s = 0;
+					for (int i = 0; i < bw * 3; ++i)
+						s += a16[i];
+					acc32[gx] += s;
+				}
+				std::fill(acc16.begin(), acc16.end(), uint16_t(0));
+				in_acc = 0;
+			};
+			for (int r = 0; r < bh; r += p.row_step) {
+				const uint8_t *src = bgr.ptr<uint8_t>(y0 + gy * bh + r) + x0 * 3;
+				int i = 0;
+#if CV_SIMD128
+				for (; i + 16 <= span; i += 16) {
+					cv::v_uint16x8 lo, hi;
+					cv::v_expand(cv::v_load(src + i), lo, hi);
+					cv::v_store(acc + i, cv::v_load(acc + i) + lo);
+					cv::v_store(acc + i + 8, cv::v_load(acc + i + 8) + hi);
+				}
+#endif
+				for (; i < span; ++i)
+					acc[i] = uint16_t(acc[i] + src[i]);
+				if (++in_acc == 256)
+					fold();
+			}
+			if (in_acc)
+				fold();
+			for (int gx = 0; gx < gw; ++gx)
+				out[gy * gw + gx] = float(acc32[gx]) * scale;
+		}
+	}
+
+	// Integer trajectory offset of direction d at frame m (boxes): the rounded line m * v.
+	void offset(int d, uint64_t m, int &ox, int &oy) const
+	{
+		ox = int(std::floor(double(m) * dir_v[d][0] + 0.5));
+		oy = int(std::floor(double(m) * dir_v[d][1] + 0.5));
+	}
+
+	// X(n, c) = x_n(c) + a e^{jω} X(n-1, c - s_n) - a^λ e^{jωλ} x_{n-λ}(c - o_n), per direction.
+	void recurse(const float *x)
+	{
+		const int lam = p.run_length, P = planes(), nxt = 1 - cur;
+		const float *old = n > uint64_t(lam) ? &ring[size_t((head + 1) % (lam + 1)) * ncell] : nullptr;
+		for (int d = 0; d < kFourierDirections; ++d) {
+			int px, py, qx, qy, rx = 0, ry = 0;
+			offset(d, n, px, py);
+			offset(d, n - 1, qx, qy);
+			if (old)
+				offset(d, n - lam, rx, ry);
+			const int sx = px - qx, sy = py - qy, ox = px - rx, oy = py - ry;
+			const float *src = &state[cur][size_t(d) * P * ncell];
+			float *dst = &state[nxt][size_t(d) * P * ncell];
+			const uint8_t *lsrc = &len[cur][size_t(d) * ncell];
+			uint8_t *ldst = &len[nxt][size_t(d) * ncell];
+			for (int y = 0; y < gh; ++y) {
+				const int ys = y - sy;
+				for (int xx = 0; xx < gw; ++xx) {
+					const int c = y * gw + xx, xs = xx - sx;
+					const float v = x[c];
+					const bool in = ys >= 0 && ys < gh && xs >= 0 && xs < gw;
+					const int cs = in ? ys * gw + xs : 0;
+					const int L = in ? lsrc[cs] : 0;
+					float xo = 0;
+					if (L == lam) // the window is full: the sample leaving it is inside
+						xo = old[(y - oy) * gw + (xx - ox)];
+					ldst[c] = uint8_t(L == lam ? lam : L + 1);
+					if (!in) {
+						dst[c] = v;
+						for (int k = 0; k < K; ++k) {
+							dst[(1 + 2 * k) * ncell + c] = v;
+							dst[(2 + 2 * k) * ncell + c] = 0;
+						}
+						continue;
+					}
+					dst[c] = a * src[cs] + v - a_lam * xo;
+					for (int k = 0; k < K; ++k) {
+						const float re = src[(1 + 2 * k) * ncell + cs], im = src[(2 + 2 * k) * ncell + cs];
+						dst[(1 + 2 * k) * ncell + c] = rot_c[k] * re - rot_s[k] * im + v - rem_c[k] * xo;
+						dst[(2 + 2 * k) * ncell + c] = rot_s[k] * re + rot_c[k] * im - rem_s[k] * xo;
+					}
+					ops += uint64_t(K + 1);
+				}
+			}
+		}
+		cur = nxt;
+	}
+
+	// Amplitudes of trajectory d ending in box c (meaningful on a full window): the kick band's
+	// into amp[] (returning their largest) when band, the sub and high ones when rest.
+	float amplitudes(int d, int c, float *amp, bool band_too, bool rest)
+	{
+		const int P = planes();
+		const float *s = &state[cur][size_t(d) * P * ncell];
+		const double mean = s[c] / W0, sc = 2.0 / W0;
+		float band = 0;
+		auto one = [&](int k) {
+			const double re = s[(1 + 2 * k) * ncell + c] - Wk[k].real() * mean;
+			const double im = s[(2 + 2 * k) * ncell + c] - Wk[k].imag() * mean;
+			++ops;
+			return float(sc * std::sqrt(re * re + im * im));
+		};
+		if (band_too)
+			for (int k = k_band0; k < k_band0 + n_band; ++k)
+				band = std::max(band, amp[k] = one(k));
+		if (rest) {
+			amp[0] = one(0);
+			for (int k = k_high0; k < K; ++k)
+				amp[k] = one(k);
+		}
+		return band;
+	}
+
+	void score_box(int c)
+	{
+		float amp[kFourierMaxFreqs];
+		best_amp[c] = 0;
+		best_score[c] = 0;
+		best_dir[c] = -1;
+		rest_pass[c] = 0;
+		for (int d = 0; d < kFourierDirections; ++d) {
+			if (len[cur][size_t(d) * ncell + c] < p.run_length)
+				continue;
+			const float band = d == 0 ? rest_amp[c] : amplitudes(d, c, amp, true, false);
+			best_amp[c] = std::max(best_amp[c], band);
+			if (band < threshold)
+				continue;
+			if (d == 0)
+				amplitudes(d, c, amp, true, false);
+			amplitudes(d, c, amp, false, true);
+			const double sub_ratio = band / (amp[0] + kNoiseFloor);
+			if (sub_ratio < p.min_sub_ratio)
+				continue;
+			double high = 0;
+			for (int k = k_ratio0; k < K; ++k)
+				high += amp[k];
+			high /= n_ratio;
+			const double ratio = band / (high + kNoiseFloor);
+			if (ratio < p.min_high_ratio)
+				continue;
+			double bc = 1;
+			if (p.min_bhattacharyya > 0) {
+				double sum = 0;
+				for (int k = 0; k < K; ++k)
+					sum += amp[k];
+				bc = 0;
+				for (int k = 0; k < K; ++k)
+					bc += std::sqrt(ref[k] * amp[k] / sum);
+				if (bc < p.min_bhattacharyya)
+					continue;
+			}
+			const double score = (1 - std::exp(-band / p.amplitude_scale)) * bc;
+			if (d == 0)
+				rest_pass[c] = 1;
+			if (score > best_score[c]) {
+				best_score[c] = float(score);
+				best_dir[c] = int8_t(d);
+				best_ratio[c] = float(ratio);
+				best_sub[c] = float(sub_ratio);
+				best_bc[c] = float(bc);
+			}
+		}
+	}
+
+	// Passing boxes closer than merge_gap_boxes + 1 (Chebyshev) are one diver: her fins, legs
+	// and the space they sweep light up several boxes.  One detection per group.
+	void detect()
+	{
+		dets.clear();
+		const uint64_t warm = uint64_t(p.warmup_frames > 0 ? p.warmup_frames : p.run_length);
+		if (n < warm)
+			return;
+		// The scene's flicker level: the 75th percentile of the at-rest trajectories' kick-band
+		// amplitude.
+		float amp[kFourierMaxFreqs];
+		int nl = 0;
+		for (int c = 0; c < ncell; ++c) {
+			rest_amp[c] = len[cur][c] >= p.run_length ? amplitudes(0, c, amp, true, false) : 0.f;
+			scratch[nl++] = rest_amp[c];
+		}
+		std::nth_element(scratch.begin(), scratch.begin() + (3 * nl) / 4, scratch.begin() + nl);
+		threshold = float(std::max(p.min_amplitude, p.scene_factor * scratch[(3 * nl) / 4]));
+		order.clear();
+		for (int c = 0; c < ncell; ++c) {
+			score_box(c);
+			if (best_score[c] > 0)
+				order.push_back(c);
+		}
+		std::sort(order.begin(), order.end(), [&](int i, int j) {
+			return best_score[i] != best_score[j] ? best_score[i] > best_score[j] : i < j;
+		});
+		std::fill(mark.begin(), mark.end(), 0);
+		const int reach = std::max(1, p.merge_gap_boxes + 1);
+		for (int c0 : order) {
+			if (mark[c0])
+				continue;
+			stack.clear();
+			stack.push_back(c0);
+			mark[c0] = 1;
+			double sw = 0, sx = 0, sy = 0, amax = 0;
+			int count = 0, rest = 0, xmin = gw, xmax = -1, ymin = gh, ymax = -1;
+			while (!stack.empty()) {
+				const int c = stack.back();
+				stack.pop_back();
+				const int x = c % gw, y = c / gw;
+				const double w = best_score[c];
+				sw += w;
+				sx += w * x;
+				sy += w * y;
+				amax = std::max(amax, double(best_amp[c]));
+				++count;
+				rest += rest_pass[c];
+				xmin = std::min(xmin, x);
+				xmax = std::max(xmax, x);
+				ymin = std::min(ymin, y);
+				ymax = std::max(ymax, y);
+				for (int j = std::max(0, y - reach); j <= std::min(gh - 1, y + reach); ++j)
+					for (int i = std::max(0, x - reach); i <= std::min(gw - 1, x + reach); ++i) {
+						const int cc = j * gw + i;
+						if (!mark[cc] && best_score[cc] > 0) {
+							mark[cc] = 1;
+							stack.push_back(cc);
+						}
+					}
+			}
+			if (int(dets.size()) >= p.max_detections || count < p.min_group_boxes ||
+			    rest < p.min_rest_boxes)
+				continue; // the group stays marked: its weaker boxes do not come back
+			FourierDetection d;
+			d.centre = cv::Point2f(float(x0 + (sx / sw + 0.5) * p.box_w_px - 0.5),
+			                       float(y0 + (sy / sw + 0.5) * p.box_h_px - 0.5));
+			d.box = cv::Rect2f(float(x0 + xmin * p.box_w_px), float(y0 + ymin * p.box_h_px),
+			                   float((xmax - xmin + 1) * p.box_w_px),
+			                   float((ymax - ymin + 1) * p.box_h_px));
+			d.direction = best_dir[c0];
+			d.velocity_px_s = velocity(d.direction);
+			d.amplitude = amax;
+			d.band_ratio = best_ratio[c0];
+			d.sub_ratio = best_sub[c0];
+			d.bhattacharyya = best_bc[c0];
+			d.score = best_score[c0];
+			d.extent_boxes = count;
+			dets.push_back(d);
+		}
+	}
+
+	cv::Point2f velocity(int d) const
+	{
+		if (d < 0 || d >= kFourierDirections)
+			return {0, 0};
+		return cv::Point2f(float(dir_v[d][0] * p.box_w_px * p.fps), float(dir_v[d][1] * p.box_h_px * p.fps));
+	}
+
+	int process(const cv::Mat &bgr)
+	{
+		if (bgr.empty() || bgr.type() != CV_8UC3 || bgr.dims != 2)
+			return -EINVAL;
+		if (bgr.cols < 3 * p.box_w_px || bgr.rows < 3 * p.box_h_px)
+			return -ERANGE;
+		if (bgr.cols != W || bgr.rows != H)
+			start(bgr.cols, bgr.rows);
+		ops = 0;
+		const int slots = p.run_length + 1;
+		head = (head + 1) % slots;
+		float *x = &ring[size_t(head) * ncell];
+		luminance(bgr, x);
+		++n;
+		// ring slot (head + 1) % slots now holds frame n - λ (when n > λ): recurse reads it.
+		recurse(x);
+		detect();
+		return 0;
+	}
+};
+
+FourierDetector::FourierDetector(const FourierParams &p) : impl_(std::make_unique<Impl>())
+{
+	std::string err;
+	if (!impl_->configure(p, err)) {
+		const bool ok = impl_->configure(FourierParams{}, err);
+		(void)ok;
+	}
+}
+
+FourierDetector::~FourierDetector() = default;
+
+bool FourierDetector::set_params(const FourierParams &p, std::string &err)
+{
+	return impl_->configure(p, err); // checks everything before changing anything
+}
+
+const FourierParams &FourierDetector::params() const { return impl_->p; }
+int FourierDetector::process(const cv::Mat &bgr) { return impl_->process(bgr); }
+void FourierDetector::reset() { impl_->W = impl_->H = 0; impl_->dets.clear(); }
+const std::vector<FourierDetection> &FourierDetector::detections() const { return impl_->dets; }
+uint64_t FourierDetector::frames() const { return impl_->W ? impl_->n : 0; }
+int FourierDetector::grid_cols() const { return impl_->W ? impl_->gw : 0; }
+int FourierDetector::grid_rows() const { return impl_->W ? impl_->gh : 0; }
+uint64_t FourierDetector::last_ops() const { return impl_->ops; }
+double FourierDetector::last_threshold() const { return impl_->threshold; }
+cv::Point2f FourierDetector::direction_velocity(int d) const { return impl_->velocity(d); }
+
+cv::Rect FourierDetector::box_rect(int col, int row) const
+{
+	const Impl &m = *impl_;
+	if (!m.W || col < 0 || col >= m.gw || row < 0 || row >= m.gh)
+		return {};
+	return {m.x0 + col * m.p.box_w_px, m.y0 + row * m.p.box_h_px, m.p.box_w_px, m.p.box_h_px};
+}
+
+bool FourierDetector::spectrum(int col, int row, int direction, FourierSpectrum &out) const
+{
+	Impl &m = *impl_;
+	if (!m.W || col < 0 || col >= m.gw || row < 0 || row >= m.gh || direction < 0 ||
+	    direction >= kFourierDirections)
+		return false;
+	const int c = row * m.gw + col;
+	float amp[kFourierMaxFreqs];
+	const uint64_t ops = m.ops;
+	m.amplitudes(direction, c, amp, true, true);
+	m.ops = ops;
+	out.n = m.K;
+	for (int k = 0; k < m.K; ++k) {
+		out.hz[k] = m.hz[k];
+		out.amplitude[k] = amp[k];
+	}
+	out.samples = m.len[m.cur][size_t(direction) * m.ncell + c];
+	return true;
+}
+
+std::vector<double> FourierDetector::default_reference()
+{
+	FourierDetector d;
+	std::vector<double> r;
+	for (int k = 0; k < d.impl_->K; ++k)
+		r.push_back(reference_at(d.impl_->hz[k]));
+	return r;
+}
+
+// ==== FourierTracker =============================================================================
+
+struct FourierTracker::Impl {
+	FourierTrackerParams p;
+	FourierDetector det;
+	Ukf<2, 2> ukf;
+	bool ready = false, tracking = false, have_prior = false;
+	cv::Rect2f prior;
+	int coast = 0;
+	double confidence = 0, dist_m = -1;
+	cv::Rect2f box;
+	cv::Point2f last;
+
+	explicit Impl(const FourierTrackerParams &q) : p(q), det(q.detector) {}
+
+	int frame_w = 0, frame_h = 0;
+	cv::Point2f image_centre() const { return {0.5f * (frame_w - 1), 0.5f * (frame_h - 1)}; }
+
+	double distance_from(const FourierDetection &d) const
+	{
+		if (!(d.amplitude > 0) || !(p.distance.a > 0))
+			return -1;
+		return p.distance.a * std::pow(d.amplitude, p.distance.b);
+	}
+
+	// The motion model (docs/fourier-tracker.md "UKF"): a diver swimming away at
+	// forward_speed_m_s from distance Z closes on the image centre by Z / (Z + v dt).
+	Ukf<2, 2>::State motion(const Ukf<2, 2>::State &x, const cv::Point2f &c) const
+	{
+		const double z = dist_m > 0 ? dist_m : p.default_distance_m;
+		const double rho = z / (z + p.forward_speed_m_s / p.detector.fps);
+		return Ukf<2, 2>::State(c.x + (x(0) - c.x) * rho, c.y + (x(1) - c.y) * rho);
+	}
+
+	Ukf<2, 2>::StateCov process_noise(const Ukf<2, 2>::State &x, const cv::Point2f &c) const
+	{
+		Eigen::Vector2d r(x(0) - c.x, x(1) - c.y);
+		const double rn = r.norm();
+		r = rn > 1 ? Eigen::Vector2d(r / rn) : Eigen::Vector2d(1, 0);
+		Ukf<2, 2>::StateCov Q = Ukf<2, 2>::StateCov::Zero();
+		Q(0, 0) = p.process_lateral_px * p.process_lateral_px;
+		Q(1, 1) = p.process_vertical_px * p.process_vertical_px;
+		Q += p.process_forward_px * p.process_forward_px * r * r.transpose();
+		return Q;
+	}
+
+	Ukf<2, 2>::MeasCov meas_noise(const FourierDetection &d) const
+	{
+		const double s = p.measurement_boxes / std::sqrt(std::max(0.05, d.score));
+		Ukf<2, 2>::MeasCov R = Ukf<2, 2>::MeasCov::Zero();
+		R(0, 0) = std::pow(s * p.detector.box_w_px, 2);
+		R(1, 1) = std::pow(s * p.detector.box_h_px, 2);
+		return R;
+	}
+
+	void acquire(const std::vector<FourierDetection> &ds)
+	{
+		// Thesis §4.2.3: start at the trajectory with the highest low-frequency amplitude
+		// (near the prior when there is one).
+		const FourierDetection *best = nullptr;
+		for (const FourierDetection &d : ds) {
+			if (have_prior) {
+				const cv::Point2f pc(prior.x + prior.width / 2, prior.y + prior.height / 2);
+				const double gx = prior.width / 2 + p.prior_boxes * p.detector.box_w_px,
+				             gy = prior.height / 2 + p.prior_boxes * p.detector.box_h_px;
+				if (std::abs(d.centre.x - pc.x) > gx || std::abs(d.centre.y - pc.y) > gy)
+					continue;
+			}
+			if (!best || d.amplitude > best->amplitude)
+				best = &d;
+		}
+		if (!best)
+			return;
+		Ukf<2, 2>::StateCov P0 = meas_noise(*best);
+		ukf.init(Ukf<2, 2>::State(best->centre.x, best->centre.y), P0);
+		tracking = true;
+		have_prior = false;
+		coast = 0;
+		confidence = best->score;
+		box = best->box;
+		dist_m = distance_from(*best);
+	}
+
+	TrackResult result() const
+	{
+		TrackResult r;
+		r.centre = last;
+		r.box = box;
+		r.confidence = tracking ? confidence : 0;
+		r.found = tracking && confidence > p.min_confidence;
+		return r;
+	}
+
+	TrackResult track(const cv::Mat &bgr)
+	{
+		if (!ready || det.process(bgr) < 0) {
+			TrackResult r = result();
+			r.found = false;
+			return r;
+		}
+		frame_w = bgr.cols;
+		frame_h = bgr.rows;
+		const std::vector<FourierDetection> &ds = det.detections();
+		if (!tracking) {
+			acquire(ds);
+		} else {
+			const cv::Point2f c = image_centre();
+			const Ukf<2, 2>::State m = ukf.mean();
+			auto f = [&](const Ukf<2, 2>::State &x) { return motion(x, c); };
+			if (ukf.predict(f, process_noise(m, c)) < 0) {
+				tracking = false;
+				return result();
+			}
+			auto h = [](const Ukf<2, 2>::State &x) { return x; };
+			const FourierDetection *best = nullptr;
+			double best_d2 = p.gate_mahalanobis * p.gate_mahalanobis;
+			for (const FourierDetection &d : ds) {
+				Ukf<2, 2>::Meas zhat;
+				Ukf<2, 2>::MeasCov S;
+				Ukf<2, 2>::Cross Pxz;
+				if (ukf.predict_measurement(h, meas_noise(d), zhat, S, Pxz) < 0)
+					continue;
+				const Ukf<2, 2>::Meas nu(d.centre.x - zhat(0), d.centre.y - zhat(1));
+				const double d2 = nu.dot(S.ldlt().solve(nu));
+				if (d2 < best_d2) {
+					best_d2 = d2;
+					best = &d;
+				}
+			}
+			if (best && ukf.update(h, Ukf<2, 2>::Meas(best->centre.x, best->centre.y),
+			                       meas_noise(*best)) == 0) {
+				coast = 0;
+				confidence = best->score;
+				box = best->box;
+				const double dm = distance_from(*best);
+				if (dm > 0)
+					dist_m = dist_m > 0 ? 0.7 * dist_m + 0.3 * dm : dm;
+			} else if (++coast > p.coast_frames) {
+				tracking = false;
+			} else {
+				confidence *= 0.85;
+			}
+		}
+		if (tracking) {
+			last = cv::Point2f(float(ukf.mean()(0)), float(ukf.mean()(1)));
+			box.x = last.x - box.width / 2;
+			box.y = last.y - box.height / 2;
+		}
+		return result();
+	}
+};
+
+FourierTracker::FourierTracker(const FourierTrackerParams &p) : impl_(std::make_unique<Impl>(p)) {}
+FourierTracker::~FourierTracker() = default;
+
+bool FourierTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
+{
+	Impl &m = *impl_;
+	if (bgr.empty() || bgr.type() != CV_8UC3) {
+		err = bgr.empty() ? "empty frame" : "frame must be 8-bit BGR (CV_8UC3), got type " + std::to_string(bgr.type());
+		return false;
+	}
+	const FourierParams &dp = m.det.params();
+	if (bgr.cols < 3 * dp.box_w_px || bgr.rows < 3 * dp.box_h_px) {
+		err = "frame " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
+		      " is smaller than 3 x 3 boxes of " + std::to_string(dp.box_w_px) + "x" + std::to_string(dp.box_h_px);
+		return false;
+	}
+	const bool empty = region.width <= 0 || region.height <= 0;
+	if (!empty && (region & cv::Rect(0, 0, bgr.cols, bgr.rows)) != region) {
+		err = "region is not inside the frame";
+		return false;
+	}
+	m.det.reset();
+	m.tracking = false;
+	m.have_prior = !empty;
+	m.prior = cv::Rect2f(region);
+	m.confidence = 0;
+	m.dist_m = -1;
+	m.coast = 0;
+	m.last = empty ? cv::Point2f(0.5f * (bgr.cols - 1), 0.5f * (bgr.rows - 1))
+	               : cv::Point2f(region.x + region.width / 2.0f, region.y + region.height / 2.0f);
+	m.box = empty ? cv::Rect2f() : cv::Rect2f(region);
+	m.ready = true;
+	m.det.process(bgr);
+	return true;
+}
+
+TrackResult FourierTracker::track(const cv::Mat &bgr) { return impl_->track(bgr); }
+const std::vector<FourierDetection> &FourierTracker::detections() const { return impl_->det.detections(); }
+double FourierTracker::distance_m() const { return impl_->dist_m; }
+double FourierTracker::position_variance_px2() const { return impl_->ukf.cov().trace(); }
+int FourierTracker::ukf_iterations() const { return impl_->tracking ? impl_->ukf.iterations() : 0; }
+const FourierDetector &FourierTracker::detector() const { return impl_->det; }
+
+} // namespace db::vision
