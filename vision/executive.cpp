@@ -12,7 +12,7 @@ namespace db::vision {
 
 bool NoTracker::tune(double, std::string &why)
 {
-	why = "no tracker yet: TUNETRACKER needs the tracker issue";
+	why = "no tracker: TUNETRACKER cannot run";
 	return false;
 }
 
@@ -20,7 +20,7 @@ bool NoTracker::follow(bool on, double, std::string &why)
 {
 	if (!on)
 		return true;
-	why = "no tracker yet: FOLLOW needs the tracker issue";
+	why = "no tracker: FOLLOW cannot run";
 	return false;
 }
 
@@ -635,24 +635,26 @@ struct Executive::Impl {
 		return pic_done >= pics ? pictures(c) : Next::Stay;
 	}
 
+	// The tracker's lines (tuned, lost, searching, found again) go to the operator and the log.
+	void tracker_reports(const Command &c)
+	{
+		for (std::string line; tr().take_report(line);) {
+			say(SayKind::Info, line);
+			log(std::string(to_string(c.action)) + ": " + line);
+		}
+	}
+
 	void follow_step(double dt)
 	{
-		TrackerSetpoint sp;
-		if (tr().target_visible() && tr().setpoint(t, sp)) {
+		// Lost time counts from what the tracker sees; the servo may still want something while
+		// the target is lost (hold still, then a slow search yaw).
+		const bool seen = tr().target_visible();
+		if (seen)
 			lost_since = -1;
-			set_mode(DIVEBUDDY_MODE_SWIM);
-			set_motion(std::clamp(sp.surge, -p.follow_max_surge, p.follow_max_surge), sp.yaw_rate);
-			if (std::isfinite(sp.depth_rate_m_s) && sp.depth_rate_m_s != 0) {
-				const double base = have_target ? target : r->have_depth ? r->depth_m : NAN;
-				if (std::isfinite(base))
-					set_target(std::clamp(base, 0.0, p.max_depth_m) + sp.depth_rate_m_s * dt);
-			}
-			return;
-		}
-		set_motion(0, 0);
-		if (lost_since < 0)
+		else if (lost_since < 0)
 			lost_since = t;
-		if (t - lost_since > p.follow_lost_s) {
+		if (!seen && t - lost_since > p.follow_lost_s) {
+			set_motion(0, 0);
 			std::string w;
 			tr().follow(false, t, w);
 			following = false;
@@ -660,6 +662,21 @@ struct Executive::Impl {
 			say(SayKind::Info, "FOLLOW: diver lost, hovering");
 			log("FOLLOW_DIVER: the diver lost for " + seconds(p.follow_lost_s) + " s: hovering for the rest");
 			trouble(CommandOutcome::Failed, "the diver was lost");
+			return;
+		}
+		TrackerSetpoint sp;
+		if (!tr().setpoint(t, sp)) {
+			set_motion(0, 0);
+			return;
+		}
+		set_mode(DIVEBUDDY_MODE_SWIM);
+		const double surge_cmd = std::isfinite(sp.surge) ? sp.surge : 0;
+		const double yaw_cmd = std::isfinite(sp.yaw_rate) ? sp.yaw_rate : 0;
+		set_motion(std::clamp(surge_cmd, -p.follow_max_surge, p.follow_max_surge), yaw_cmd);
+		if (std::isfinite(sp.depth_rate_m_s) && sp.depth_rate_m_s != 0) {
+			const double base = have_target ? target : r->have_depth ? r->depth_m : NAN;
+			if (std::isfinite(base))
+				set_target(std::clamp(base, 0.0, p.max_depth_m) + sp.depth_rate_m_s * dt);
 		}
 	}
 
@@ -675,8 +692,10 @@ struct Executive::Impl {
 			break;
 		}
 		case Action::FollowDiver:
-			if (following)
+			if (following) {
+				tracker_reports(c);
 				follow_step(dt);
+			}
 			break;
 		case Action::Stop:
 		case Action::GpsBearing:
@@ -737,6 +756,7 @@ struct Executive::Impl {
 			end_command(trouble_kind, "");
 			return Next::Go;
 		case Action::TuneTracker:
+			tracker_reports(c);
 			if (tr().tuned()) {
 				log("TUNETRACKER: tuned after " + seconds(std::round(el)) + " s");
 				end_command(CommandOutcome::Done, "");

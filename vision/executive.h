@@ -37,13 +37,14 @@
 
 namespace db::vision {
 
-// ---- the tracker (the tracker issue fills this in) ---------------------------------------------
+// ---- the tracker (vision/follow.h's FollowTracker is the real one) -------------------------------
 
 // What the visual servo wants while following.
 struct TrackerSetpoint {
 	double surge = 0;          // forward effort, -1..1
 	double yaw_rate = 0;       // fraction of the control stack's yaw_rate_max_rad_s, -1..1, + = right
-	double depth_rate_m_s = 0; // change of the depth target, + = deeper
+	double depth_rate_m_s = 0; // change of the depth target, m/s, + = deeper (the executive ramps
+	                           // the depth target by it: the control stack holds pitch level itself)
 };
 
 class TrackerControl {
@@ -57,11 +58,20 @@ public:
 	virtual bool follow(bool on, double t_s, std::string &why) = 0;
 	// The target is in view now.
 	virtual bool target_visible() const = 0;
-	// The servo's setpoint at t_s while following; false when it has none (target lost).
+	// The servo's setpoint at t_s while following; false when it has none (not following, or it
+	// gave up on a lost target).  While the target is lost it may still have one (hold still,
+	// search): the executive uses it and counts follow_lost_s from target_visible().
 	virtual bool setpoint(double t_s, TrackerSetpoint &out) = 0;
+	// A line for the operator (tuned, target lost, searching, found again; at most 50 printable
+	// characters) since the last call; false when there is none.
+	virtual bool take_report(std::string &line)
+	{
+		(void)line;
+		return false;
+	}
 };
 
-// Until the tracker issue lands: nothing can be tuned or followed, and it says so.
+// No tracker (an executive made without one): nothing can be tuned or followed, and it says so.
 class NoTracker : public TrackerControl {
 public:
 	bool tune(double, std::string &why) override;

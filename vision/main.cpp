@@ -98,6 +98,8 @@ void usage(FILE *f)
 		"      --allow-unsigned    development only: no signing\n"
 		"      --media DIR         where the programs' pictures and movies go, a folder a program\n"
 		"                          (default missions)\n"
+		"      --servo-config FILE TUNETRACKER's tracker and FOLLOW's visual servo (docs/servo.md;\n"
+		"                          default config/servo.ini, built-in defaults when that is absent)\n"
 		"  -h, --help              this text\n"
 		"\n"
 		"Exit status: camera mode 0 when the source ended (a file or image sequence) or a signal\n"
@@ -170,7 +172,23 @@ struct Options {
 	bool allow_unsigned = false;
 	// the diver's programs: where the executive's mission folders go
 	std::string media = "missions";
+	// the tracker and the visual servo
+	std::string servo_config = "config/servo.ini";
+	bool servo_config_given = false;
+	FollowParams follow; // loaded from servo_config at start-up
 };
+
+// --servo-config (or the default file) into o.follow; 0, or the exit status.  The default file
+// may be absent (built-in defaults); a given one must be there, and a bad one is an error.
+int load_follow(Options &o)
+{
+	if (!o.servo_config_given && access(o.servo_config.c_str(), F_OK) != 0)
+		return 0;
+	std::string err;
+	if (!follow_config_load(o.servo_config, o.follow, err))
+		return fail(2, "--servo-config: " + err);
+	return 0;
+}
 
 // --key or --allow-unsigned into key/keyp; 0, or the exit status.
 int load_key(const Options &o, uint8_t key[DB_MAV_KEY_BYTES], const uint8_t *&keyp)
@@ -290,6 +308,7 @@ std::unique_ptr<Programmer> make_programmer(const TokenMap &map, const Options &
 {
 	ProgrammerConfig pc;
 	pc.media.root = o.media;
+	pc.follow = o.follow;
 	pc.media.camera = camera;
 	std::string err;
 	std::unique_ptr<Programmer> p = Programmer::create(pc, map, err);
@@ -298,8 +317,26 @@ std::unique_ptr<Programmer> make_programmer(const TokenMap &map, const Options &
 	return p;
 }
 
-int run_mission(const Options &o)
+// While following, once a second: what the tracker sees and the servo wants (the run's log).
+void follow_log(const Programmer &prog, uint64_t t_us, uint64_t &next_us)
 {
+	const FollowTracker &f = prog.follower();
+	if (!f.following() || t_us < next_us)
+		return;
+	next_us = t_us + 1000000;
+	const TrackResult &r = f.last();
+	const Servo &s = f.servo();
+	std::printf("[vision]  %7.2f s  follow: %s %s at %.0f,%.0f size %.3f offsets %+.2f %+.2f\n", t_us * 1e-6,
+		    f.tracker_name(), r.found ? "sees the target" : "target lost", r.centre.x, r.centre.y, s.size(),
+		    s.x_offset(), s.y_offset());
+	std::printf("[vision]  %7.2f s  follow: servo %s: surge %.2f yaw %+.2f depth %+.2f m/s\n", t_us * 1e-6,
+		    to_string(s.state()), s.output().surge, s.output().yaw_rate, s.output().depth_rate_m_s);
+}
+
+int run_mission(Options &o)
+{
+	if (int rc = load_follow(o))
+		return rc;
 	if (o.lockstep.empty() == o.target.empty())
 		return bad_usage("give exactly one of --lockstep SOCKET and --target HOST:PORT");
 	uint32_t target_host = INADDR_LOOPBACK;
@@ -359,6 +396,7 @@ int run_mission(const Options &o)
 		FrameReport report;
 		uint64_t t_us, frame;
 		uint32_t incoming;
+		uint64_t next_follow_log_us = 0;
 		while (!g_stop && lc.next(t_us, incoming, frame, err)) {
 			// Read exactly what the simulator relayed: what we know is a function of sim time.
 			for (uint32_t i = 0; i < incoming; i++) {
@@ -400,8 +438,10 @@ int run_mission(const Options &o)
 					f.bgr = cv::Mat((int)info.height, (int)info.width, CV_8UC3, const_cast<uint8_t *>(px), info.stride);
 					f.timestamp_us = t_us;
 					f.seq = frame;
-					if (prog)
+					if (prog) {
 						prog->on_frame(f.bgr, t_us * 1e-6);
+						follow_log(*prog, t_us, next_follow_log_us);
+					}
 					if (cards->process(f, report) && report.accepted)
 						on_token(&link, prog.get(), report.token, t_us, true);
 				}
@@ -519,8 +559,10 @@ struct CameraLink {
 	}
 };
 
-int run_camera(const Options &o)
+int run_camera(Options &o)
 {
+	if (int rc = load_follow(o))
+		return rc;
 	VisionConfig cfg = vision_config_defaults();
 	std::string err;
 	if (!o.config_path.empty() && !vision_config_load(o.config_path, cfg, err))
@@ -816,6 +858,7 @@ int main(int argc, char **argv)
 		OPT_RECORD,
 		OPT_NO_DIALOG,
 		OPT_MEDIA,
+		OPT_SERVO_CONFIG,
 	};
 	static const option opts[] = {
 		{"mission", required_argument, nullptr, 'm'}, {"lockstep", required_argument, nullptr, 'L'},
@@ -834,6 +877,7 @@ int main(int argc, char **argv)
 		{"record", required_argument, nullptr, OPT_RECORD},
 		{"no-dialog", no_argument, nullptr, OPT_NO_DIALOG},
 		{"media", required_argument, nullptr, OPT_MEDIA},
+		{"servo-config", required_argument, nullptr, OPT_SERVO_CONFIG},
 		{"help", no_argument, nullptr, 'h'},          {nullptr, 0, nullptr, 0},
 	};
 	bool camera_opts = false; // a camera-mode flag was given (refused with --mission)
@@ -899,6 +943,12 @@ int main(int argc, char **argv)
 			o.media = optarg;
 			if (o.media.empty())
 				return bad_usage("--media '': expected a folder for the mission folders, e.g. missions");
+			break;
+		case OPT_SERVO_CONFIG:
+			o.servo_config = optarg;
+			o.servo_config_given = true;
+			if (o.servo_config.empty())
+				return bad_usage("--servo-config '': expected a file, e.g. config/servo.ini");
 			break;
 		case 'h': usage(stdout); return 0;
 		case ':': return bad_usage(std::string("option '") + argv[optind - 1] + "' needs a value");

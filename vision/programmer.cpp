@@ -3,6 +3,8 @@
 // Tokens -> dialog -> executive (vision/programmer.h).
 #include "programmer.h"
 
+#include <algorithm>
+
 namespace db::vision {
 
 struct Programmer::Impl {
@@ -10,7 +12,7 @@ struct Programmer::Impl {
 	std::unique_ptr<DialogEngine> engine;
 	std::unique_ptr<DialogSession> session;
 	std::unique_ptr<MediaStore> media;
-	NoTracker tracker;
+	std::unique_ptr<FollowTracker> tracker;
 	std::unique_ptr<Executive> exec;
 	bool was_running = false;
 };
@@ -40,7 +42,15 @@ std::unique_ptr<Programmer> Programmer::create(const ProgrammerConfig &cfg, cons
 	m.engine = std::make_unique<DialogEngine>(hmm, dp);
 	m.session = std::make_unique<DialogSession>(*m.engine, m.input.get());
 	m.media = std::make_unique<MediaStore>(cfg.media);
-	m.exec = std::make_unique<Executive>(cfg.exec, m.media.get(), &m.tracker);
+	FollowParams fp = cfg.follow;
+	fp.servo.give_up_s = cfg.exec.follow_lost_s; // one clock for giving up
+	fp.servo.search_s = std::min(fp.servo.search_s, std::max(0.0, fp.servo.give_up_s - fp.servo.hold_s));
+	m.tracker = FollowTracker::create(fp, err);
+	if (!m.tracker) {
+		err = "follow: " + err;
+		return nullptr;
+	}
+	m.exec = std::make_unique<Executive>(cfg.exec, m.media.get(), m.tracker.get());
 	return p;
 }
 
@@ -75,7 +85,11 @@ void Programmer::ended(bool ok, const std::string &why)
 	last_end_ = why;
 }
 
-void Programmer::on_frame(const cv::Mat &bgr, double t_s) { impl_->media->on_frame(bgr, t_s); }
+void Programmer::on_frame(const cv::Mat &bgr, double t_s)
+{
+	impl_->media->on_frame(bgr, t_s);
+	impl_->tracker->on_frame(bgr, t_s);
+}
 
 void Programmer::step(double t_s, const RobotView &robot, ExecOutput &out)
 {
@@ -89,11 +103,12 @@ void Programmer::step(double t_s, const RobotView &robot, ExecOutput &out)
 	// What the robot already did, for the next decisions: a tuned tracker, a GPS fix it still
 	// holds at the surface.
 	const bool fixed = robot.gps_fix_type >= 3 && robot.have_depth && robot.depth_m < 0.5;
-	m.session->set_start(m.tracker.tuned(), fixed);
+	m.session->set_start(m.tracker->tuned(), fixed);
 }
 
 bool Programmer::running() const { return impl_->exec->running(); }
 const Executive &Programmer::executive() const { return *impl_->exec; }
 const MediaStore &Programmer::media() const { return *impl_->media; }
+const FollowTracker &Programmer::follower() const { return *impl_->tracker; }
 
 } // namespace db::vision

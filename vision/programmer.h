@@ -19,6 +19,7 @@
 
 #include "dialog.h"
 #include "executive.h"
+#include "follow.h"
 #include "media_store.h"
 #include "tokens.h"
 
@@ -30,6 +31,9 @@ struct ProgrammerConfig {
 	MarkerFamily family = MarkerFamily::AprilTag;      // whose flipbook order the card confusions follow
 	MediaStoreParams media;                             // media.root: where mission folders go
 	ExecParams exec;
+	// TUNETRACKER and FOLLOW: the tracker and the visual servo (config/servo.ini through
+	// follow_config_load; the executive's follow_lost_s is the servo's give_up_s).
+	FollowParams follow;
 	DialogParams dialog; // its cost part is replaced by dialog_config's when that is given
 	// The language model's training.  Π and A are counted from the corpus and B is the cards'
 	// confusion model, so Baum-Welch only polishes: a few iterations keep the start-up short.
@@ -43,7 +47,8 @@ struct ProgrammerConfig {
 class Programmer {
 public:
 	// Train the dialog's model on the corpus for the card input (about 1 s) and set up the
-	// executive.  nullptr with err (naming the file and line) on a bad corpus or config.
+	// executive and the tracker.  nullptr with err (naming the file and line) on a bad corpus or
+	// config, or an unknown tracker.
 	static std::unique_ptr<Programmer> create(const ProgrammerConfig &cfg, const TokenMap &tokens,
 						  std::string &err);
 	~Programmer();
@@ -53,7 +58,8 @@ public:
 	// A token the debouncer accepted at t_s, with its reading's quality.  The event says what to
 	// show (say, on the control stack's console and OLED; console, on ours).
 	DialogEvent on_token(const std::string &token, double quality, double t_s);
-	// A camera frame (pictures and movies are cut from these).
+	// A camera frame: pictures and movies are cut from these, and the tracker tunes and tracks on
+	// them (FollowTracker::on_frame; a few ms at the default half scale).
 	void on_frame(const cv::Mat &bgr, double t_s);
 	// Advance the executive; out: what to send (ExecOutput's order).  Call on every loop pass.
 	void step(double t_s, const RobotView &robot, ExecOutput &out);
@@ -68,6 +74,7 @@ public:
 	const std::string &last_end() const { return last_end_; }
 	const Executive &executive() const;
 	const MediaStore &media() const;
+	const FollowTracker &follower() const;
 
 private:
 	Programmer();

@@ -761,17 +761,17 @@ TEST(Executive, WithoutATrackerTuneIsSkippedAndFollowHoversForItsTime)
 	ASSERT_EQ(rig.ex->state(), ExecState::Done) << rig.ex->message();
 	const auto &oc = rig.ex->outcomes();
 	EXPECT_EQ(oc[0].kind, CommandOutcome::Skipped);
-	EXPECT_EQ(oc[0].note, "no tracker yet: TUNETRACKER needs the tracker issue");
+	EXPECT_EQ(oc[0].note, "no tracker: TUNETRACKER cannot run");
 	EXPECT_EQ(oc[1].kind, CommandOutcome::Skipped);
-	EXPECT_NE(oc[1].note.find("no tracker yet"), std::string::npos) << oc[1].note;
+	EXPECT_NE(oc[1].note.find("no tracker"), std::string::npos) << oc[1].note;
 	EXPECT_EQ(oc[2].kind, CommandOutcome::Done);
 	const double f = rig.began("2/3 FOLLOW_DIVER 6s"), s = rig.began("3/3 STOP");
 	EXPECT_NEAR(s - f, 6, 1e-6) << "hovers for the duration";
 	EXPECT_EQ(rig.modes()[0].second, DIVEBUDDY_MODE_HOVER);
 	for (const auto &r : rig.motions(f, s))
 		EXPECT_TRUE(r.out.surge == 0 && r.out.yaw_rate == 0);
-	EXPECT_TRUE(rig.said_text("no tracker yet: FOLLOW needs the tracker issue")) << rig.said_all();
-	EXPECT_TRUE(rig.said_text("no tracker yet: TUNETRACKER needs the tracker")) << rig.said_all();
+	EXPECT_TRUE(rig.said_text("no tracker: FOLLOW cannot run")) << rig.said_all();
+	EXPECT_TRUE(rig.said_text("no tracker: TUNETRACKER cannot run")) << rig.said_all();
 }
 
 struct FakeTracker : TrackerControl {
@@ -827,6 +827,63 @@ TEST(Executive, ATrackerBehindTheInterfaceIsTunedAndFollowed)
 	EXPECT_TRUE(rig.said_text("FOLLOW: diver lost, hovering")) << rig.said_all();
 	EXPECT_FALSE(tr.on) << "following switched off";
 	EXPECT_EQ(rig.ex->outcomes()[0].kind, CommandOutcome::Done);
+	EXPECT_EQ(rig.ex->outcomes()[1].kind, CommandOutcome::Failed);
+}
+
+// A servo that keeps a setpoint while the target is lost (a search yaw), says why, and ramps depth.
+struct SearchingTracker : FakeTracker {
+	std::vector<std::string> lines;
+	bool setpoint(double, TrackerSetpoint &out) override
+	{
+		out = visible ? sp : TrackerSetpoint{0, -0.25, 0};
+		return true;
+	}
+	bool take_report(std::string &line) override
+	{
+		if (lines.empty())
+			return false;
+		line = lines.front();
+		lines.erase(lines.begin());
+		return true;
+	}
+};
+
+TEST(Executive, FollowRampsDepthUsesTheSearchWhileLostAndSaysTheServosLines)
+{
+	RoboChatInterpreter in;
+	SearchingTracker tr;
+	tr.sp = {0.4, 0.2, 0.1}; // 0.1 m/s deeper
+	Rig rig(&tr);
+	rig.view.have_depth = true;
+	rig.view.depth_m = 2.0;
+	rig.heartbeat();
+	std::vector<std::string> toks = {"TUNETRACKER", "FOLLOW", "9"};
+	rig.start(commands_of(in, toks), toks);
+	bool told = false;
+	while (rig.t < 40 && rig.ex->state() == ExecState::Running) {
+		tr.now = rig.t;
+		if (rig.t > 8 && !told) {
+			tr.visible = false; // lost from 8 s: the servo searches
+			tr.lines.push_back("FOLLOW: searching left");
+			told = true;
+		}
+		rig.step();
+	}
+	ASSERT_EQ(rig.ex->state(), ExecState::Done) << rig.ex->message();
+	const double f = rig.began("2/2 FOLLOW_DIVER 27s");
+	ASSERT_FALSE(std::isnan(f)) << rig.said_all();
+	EXPECT_DOUBLE_EQ(rig.surge_at(f + 1), 0.4);
+	EXPECT_DOUBLE_EQ(rig.yaw_at(f + 1), 0.2);
+	bool any = false;
+	const double d0 = rig.depth_at(f + 0.5, &any), d1 = rig.depth_at(f + 4.5, &any);
+	ASSERT_TRUE(any) << "the depth target is commanded while following";
+	EXPECT_NEAR(d1 - d0, 0.4, 0.05) << "0.1 m/s for 4 s";
+	EXPECT_EQ(rig.surge_at(9), 0.0) << "lost: no surge";
+	EXPECT_DOUBLE_EQ(rig.yaw_at(9), -0.25) << "lost: the servo's search yaw";
+	EXPECT_TRUE(rig.said_text("FOLLOW: searching left")) << rig.said_all();
+	EXPECT_TRUE(rig.said_text("FOLLOW: diver lost, hovering")) << "gave up after follow_lost_s:\n" << rig.said_all();
+	EXPECT_EQ(rig.yaw_at(8.05 + rig.p.follow_lost_s + 0.2), 0.0) << "after giving up: no motion";
+	EXPECT_FALSE(tr.on);
 	EXPECT_EQ(rig.ex->outcomes()[1].kind, CommandOutcome::Failed);
 }
 
