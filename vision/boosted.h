@@ -25,6 +25,7 @@
 #ifndef DB_VISION_BOOSTED_H
 #define DB_VISION_BOOSTED_H
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -42,11 +43,19 @@ struct BoostedParams {
 	int cells_across = 128;         // tunable: the cell grid of an online model
 	int min_sum = 30;               // tunable: darker cells are neutral (mean R+G+B of a cell)
 	int online_max_rounds = 150;    // tunable: AdaBoost rounds at most
-	double online_budget_ms = 250;  // tunable: and at most this long (<= 0: no time limit)
+	double online_budget_ms = 0;    // tunable: and at most this long (<= 0: no time limit, the
+					// default: the rounds bound it and the result does not depend
+					// on the machine's load)
 	int online_candidates = 400;    // tunable: pool of weak trackers
 	int online_per_round = 60;      // tunable: tried per round
 	double online_min_improvement = 0.002; // tunable: stop when the error improves less over
 	int online_window = 20;                // this many rounds
+	int online_min_weak = 25;       // tunable: at least this many weak trackers (BoostTrainParams::min_weak)
+	double online_min_error = 0.01; // tunable: alpha <= ln(99) (BoostTrainParams::min_error)
+	// tunable: block sides of the online pool, cells.  Small blocks learn the target's colours
+	// and their local arrangement, not the silhouette of the one view in the tuning frame (a
+	// diver seen from behind is not the diver side on).
+	std::array<int, 6> online_block_sides{{1, 1, 2, 2, 3, 4}};
 	double online_gap_frac = 0.5;   // tunable: negatives start this far (x region size) outside the region
 	int online_max_pos = 200;       // tunable: positive cells sampled from the region (per variant)
 	int online_max_neg = 800;       // tunable: negative cells sampled from the rest (per variant)
@@ -60,12 +69,27 @@ struct BoostedParams {
 	uint64_t seed = 1;
 	// Tracking.
 	double decision_margin = 0.0;   // tunable: cells whose normalised margin exceeds this are target
-	double window_scale = 3.0;      // tunable: search window = last box x this ...
-	double window_min_frac = 0.3;   // tunable: ... but at least this x frame width on a side
+	double window_scale = 2.0;      // tunable: search window = last box x this ...
+	double window_min_frac = 0.1;   // tunable: ... but at least this x frame width on a side
 	bool whole_frame = false;       // search the whole frame every time
-	double proximity_frac = 0.25;   // tunable: sigma of the preference for regions near the last centre, x frame width
+	// tunable: sigma of the preference for regions near the last centre, x the last box's
+	// larger side (at least 0.05 x the frame width); while tracking, a region whose centre is
+	// further than max_step x that side from the last centre is not the target (a look-alike
+	// joining the target's region drags the centroid towards it, a step at a time)
+	double proximity_frac = 0.5;
+	double max_step = 0.75;
 	int min_cells = 3;              // tunable: smaller regions are noise
-	double min_confidence = 0.10;   // tunable: below this mean margin the target is lost
+	double min_confidence = 0.20;   // tunable: below this confidence the target is lost
+	double max_growth = 4.0;        // tunable: a region may have at most this x the cells of the
+	                                // last one (x those at init when re-acquiring)
+	// Lost: the window grows by this x its tracking size per lost frame, around the last
+	// position (still preferring regions near it) ...
+	double lost_window_growth = 0.5; // tunable
+	int reacquire_after = 8;         // tunable: ... until the whole frame is searched after this many
+	// tunable: a target found while lost further than the last box's size from where it was
+	// lost needs this confidence, and at most reacquire_growth x the cells it had at init.
+	double reacquire_confidence = 0.6;
+	double reacquire_growth = 2.0;
 };
 
 class BoostedTracker : public Tracker {

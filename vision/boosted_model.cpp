@@ -32,6 +32,57 @@ int boost_cell_px(int width, int cells_across)
 	return std::max(1, width / cells_across);
 }
 
+namespace {
+
+// The c rows of band y summed into acc (n = cols * c * 3 column sums, B G R interleaved as in
+// the frame).  Contiguous adds in chunks of 16 the compiler vectorises; Acc is uint16_t when
+// c * c * 255 fits (c <= 16), which halves the traffic.
+template <class Acc>
+void band_sums(const cv::Mat &bgr, int y, int c, int n, Acc *__restrict acc)
+{
+	constexpr int kLanes = 16;
+	const int nv = n / kLanes * kLanes;
+	const uint8_t *__restrict src = bgr.ptr<uint8_t>(y * c);
+	for (int i = 0; i < n; ++i)
+		acc[i] = Acc(src[i]);
+	for (int r = 1; r < c; ++r) {
+		src = bgr.ptr<uint8_t>(y * c + r);
+		for (int i = 0; i < nv; i += kLanes)
+			for (int j = 0; j < kLanes; ++j)
+				acc[i + j] = Acc(acc[i + j] + src[i + j]);
+		for (int i = nv; i < n; ++i)
+			acc[i] = Acc(acc[i] + src[i]);
+	}
+}
+
+// Each cell's c column sums -> its chromaticity (fixed point) in row Y of the padded planes.
+template <class Acc>
+void band_cells(const Acc *__restrict acc, int cols, int c, uint32_t dark, int32_t *r, int32_t *g,
+                int32_t *b)
+{
+	const int32_t third = int32_t(kBoostOne / 3);
+	for (int x = 0; x < cols; ++x) {
+		uint32_t sb = 0, sg = 0, sr = 0;
+		const Acc *p = acc + x * c * 3;
+		for (int j = 0; j < c; ++j, p += 3) {
+			sb += p[0];
+			sg += p[1];
+			sr += p[2];
+		}
+		const uint32_t sum = sb + sg + sr;
+		if (sum == 0 || sum < dark) {
+			r[x] = g[x] = b[x] = third;
+		} else {
+			const float k = float(kBoostOne) / float(sum);
+			r[x] = int32_t(float(sr) * k + 0.5f);
+			g[x] = int32_t(float(sg) * k + 0.5f);
+			b[x] = int32_t(float(sb) * k + 0.5f);
+		}
+	}
+}
+
+} // namespace
+
 void boost_cell_image(const cv::Mat &bgr, int cells_across, int min_sum, CellImage &out)
 {
 	const int c = boost_cell_px(bgr.cols, cells_across);
@@ -39,105 +90,73 @@ void boost_cell_image(const cv::Mat &bgr, int cells_across, int min_sum, CellIma
 	out.cell_px = c;
 	out.cols = cols;
 	out.rows = rows;
-	// One pass over the frame: each band of c rows is summed into a row of 16-bit column sums
-	// (contiguous adds in chunks of 16, which the compiler vectorises), then every cell's c
-	// columns.  Measured 2.5x faster than cv::resize(INTER_AREA) on one thread, and exact
-	// (docs/boosted-tracker.md).  c*c*255 must fit 16 bits: c <= 16, else 32-bit sums.
-	cv::Mat rgb(rows, cols, CV_32FC3);
-	const float third = 1.0f / 3.0f;
-	const int n = cols * c * 3;
-	const float dark = float(min_sum) * float(c * c);
-	std::vector<uint32_t> acc32;
-	std::vector<uint16_t> acc16;
-	const bool narrow = c <= 16;
-	acc32.resize(size_t(n));
-	if (narrow)
-		acc16.resize(size_t(n));
-	constexpr int kLanes = 16;
-	const int nv = n / kLanes * kLanes;
-	for (int y = 0; y < rows; ++y) {
-		if (narrow)
-			std::fill(acc16.begin(), acc16.end(), uint16_t(0));
-		else
-			std::fill(acc32.begin(), acc32.end(), 0u);
-		for (int r = 0; r < c; ++r) {
-			const uint8_t *__restrict src = bgr.ptr<uint8_t>(y * c + r);
-			if (narrow) {
-				uint16_t *__restrict a = acc16.data();
-				for (int i = 0; i < nv; i += kLanes) {
-					uint16_t t[kLanes];
-					for (int j = 0; j < kLanes; ++j)
-						t[j] = uint16_t(a[i + j] + src[i + j]);
-					for (int j = 0; j < kLanes; ++j)
-						a[i + j] = t[j];
-				}
-				for (int i = nv; i < n; ++i)
-					a[i] = uint16_t(a[i] + src[i]);
-			} else {
-				for (int i = 0; i < n; ++i)
-					acc32[size_t(i)] += src[i];
-			}
-		}
-		if (narrow)
-			for (int i = 0; i < n; ++i)
-				acc32[size_t(i)] = acc16[size_t(i)];
-		float *d = rgb.ptr<float>(y);
-		const uint32_t *a = acc32.data();
-		for (int x = 0; x < cols; ++x, d += 3) {
-			uint32_t sb = 0, sg = 0, sr = 0;
-			const uint32_t *p = a + x * c * 3;
-			for (int j = 0; j < c; ++j, p += 3) {
-				sb += p[0];
-				sg += p[1];
-				sr += p[2];
-			}
-			const uint32_t sum = sb + sg + sr;
-			if (sum == 0 || float(sum) < dark) {
-				d[0] = d[1] = d[2] = third;
-			} else {
-				const float inv = 1.0f / float(sum);
-				d[0] = float(sr) * inv;
-				d[1] = float(sg) * inv;
-				d[2] = float(sb) * inv;
-			}
-		}
-	}
-	// Pad by replicating the border and integrate, one pass for the three channels (cheaper
-	// than copyMakeBorder + split + three cv::integral calls on this small grid).
 	const int P = kBoostPad, W = cols + 2 * P, H = rows + 2 * P;
-	out.rgb.create(H, W, CV_32FC3);
 	for (int k = 0; k < 3; ++k) {
-		out.integral[k].create(H + 1, W + 1, CV_64F);
-		std::fill_n(out.integral[k].ptr<double>(0), W + 1, 0.0);
+		out.chroma[k].create(H, W, CV_32S);
+		out.integral[k].create(H + 1, W + 1, CV_32S);
 	}
-	for (int Y = 0; Y < H; ++Y) {
-		const float *src = rgb.ptr<float>(std::clamp(Y - P, 0, rows - 1));
-		float *dst = out.rgb.ptr<float>(Y);
-		double *i0[3], *i1[3];
-		for (int k = 0; k < 3; ++k) {
-			i0[k] = out.integral[k].ptr<double>(Y);
-			i1[k] = out.integral[k].ptr<double>(Y + 1);
-			i1[k][0] = 0;
+	if (cols < 1 || rows < 1)
+		return;
+	// One pass over the frame, band by band of c rows: 16-bit column sums (exact), then per
+	// cell the sums of its c columns and the normalisation, once per cell, written straight
+	// into the padded planes.  Measured 2.5x faster than cv::resize(INTER_AREA) + split +
+	// three cv::integral on one thread (docs/boosted-tracker.md).
+	const int n = cols * c * 3;
+	const bool narrow = c <= 16;
+	const size_t words = narrow ? size_t(n + 1) / 2 : size_t(n);
+	if (out.scratch.size() < words)
+		out.scratch.resize(words);
+	// Compared with the cell's total, so min_sum is the mean R+G+B of its pixels.
+	const uint32_t dark = uint32_t(std::max(0, min_sum)) * uint32_t(c * c);
+	for (int y = 0; y < rows; ++y) {
+		int32_t *pr = out.chroma[0].ptr<int32_t>(y + P) + P;
+		int32_t *pg = out.chroma[1].ptr<int32_t>(y + P) + P;
+		int32_t *pb = out.chroma[2].ptr<int32_t>(y + P) + P;
+		if (narrow) {
+			uint16_t *acc = reinterpret_cast<uint16_t *>(out.scratch.data());
+			band_sums(bgr, y, c, n, acc);
+			band_cells(acc, cols, c, dark, pr, pg, pb);
+		} else {
+			band_sums(bgr, y, c, n, out.scratch.data());
+			band_cells(out.scratch.data(), cols, c, dark, pr, pg, pb);
 		}
-		double run[3] = {0, 0, 0};
-		for (int X = 0; X < W; ++X) {
-			const float *v = src + 3 * std::clamp(X - P, 0, cols - 1);
-			for (int k = 0; k < 3; ++k) {
-				dst[3 * X + k] = v[k];
-				run[k] += v[k];
-				i1[k][X + 1] = i0[k][X + 1] + run[k];
+	}
+	// Pad by replicating the border, then integrate (uint32, wrapping; see the header).
+	for (int k = 0; k < 3; ++k) {
+		cv::Mat &C = out.chroma[k];
+		for (int Y = P; Y < P + rows; ++Y) {
+			int32_t *d = C.ptr<int32_t>(Y);
+			std::fill(d, d + P, d[P]);
+			std::fill(d + P + cols, d + W, d[P + cols - 1]);
+		}
+		for (int Y = 0; Y < P; ++Y) {
+			std::copy_n(C.ptr<int32_t>(P), W, C.ptr<int32_t>(Y));
+			std::copy_n(C.ptr<int32_t>(P + rows - 1), W, C.ptr<int32_t>(P + rows + Y));
+		}
+		cv::Mat &I = out.integral[k];
+		std::fill_n(I.ptr<int32_t>(0), W + 1, 0);
+		for (int Y = 0; Y < H; ++Y) {
+			const uint32_t *src = reinterpret_cast<const uint32_t *>(C.ptr<int32_t>(Y));
+			const uint32_t *i0 = reinterpret_cast<const uint32_t *>(I.ptr<int32_t>(Y));
+			uint32_t *i1 = reinterpret_cast<uint32_t *>(I.ptr<int32_t>(Y + 1));
+			uint32_t run = 0;
+			i1[0] = 0;
+			for (int X = 0; X < W; ++X) {
+				run += src[X];
+				i1[X + 1] = i0[X + 1] + run;
 			}
 		}
 	}
 }
 
+float boost_cell_value(const CellImage &ci, int ch, int x, int y)
+{
+	return float(ci.chroma[ch].at<int32_t>(y + kBoostPad, x + kBoostPad)) / float(kBoostOne);
+}
+
 float boost_block_mean(const CellImage &ci, int ch, int x, int y, int n)
 {
-	const cv::Mat &I = ci.integral[ch];
-	const int x0 = x + kBoostPad, y0 = y + kBoostPad;
-	const double *r0 = I.ptr<double>(y0), *r1 = I.ptr<double>(y0 + n);
-	const double s = r1[x0 + n] - r1[x0] - r0[x0 + n] + r0[x0];
-	return float(s / double(n * n));
+	return float(double(boost_block_sum(ci, ch, x, y, n)) / (double(n * n) * kBoostOne));
 }
 
 double BoostModel::total_alpha() const

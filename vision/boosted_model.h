@@ -56,21 +56,52 @@ constexpr int kBoostMaxReach = 24;           // |offset| and offset + n stay wit
 constexpr int kBoostPad = kBoostMaxReach + 1; // padding of the cell grid, cells
 constexpr int kBoostMaxBlockCells = 12;      // largest block side, cells
 
+// Chromaticity is held in fixed point, kBoostOne = 1.0, so that block sums are exact integers:
+// the tracker's quantised block means and the trainer's (boost_block_mean, then x 256) agree
+// exactly, with no floating-point sums anywhere.
+constexpr int kBoostOneShift = 16;
+constexpr uint32_t kBoostOne = 1u << kBoostOneShift;
+
 struct CellImage {
 	int cell_px = 0;
 	int cols = 0, rows = 0; // the frame's cells (the padded grid is cols + 2*kBoostPad wide)
-	cv::Mat rgb;            // CV_32FC3, padded: r, g, b per cell (in that order)
-	cv::Mat integral[3];    // CV_64F, (rows + 2*pad + 1) x (cols + 2*pad + 1), per channel
+	// Per channel (0 r, 1 g, 2 b), padded (rows + 2*pad) x (cols + 2*pad): the cell's
+	// chromaticity x kBoostOne (CV_32S, 0..kBoostOne).
+	cv::Mat chroma[3];
+	// Per channel, (rows + 2*pad + 1) x (cols + 2*pad + 1) CV_32S read as uint32: the integral
+	// of chroma.  It may wrap around 2^32 on large grids; block sums (at most 144 cells x
+	// kBoostOne) are exact in modular arithmetic all the same.
+	cv::Mat integral[3];
+	std::vector<uint32_t> scratch; // per-band column sums, reused between frames
 };
 
 // The cell side for a frame width: width / cells_across, at least 1.
 int boost_cell_px(int width, int cells_across);
 // Build out from a CV_8UC3 BGR frame (the last width % cell_px columns and rows are left out).
-// Reuses out's buffers when the size is unchanged.
+// One pass over the frame; reuses out's buffers when the size is unchanged (no allocation then).
 void boost_cell_image(const cv::Mat &bgr, int cells_across, int min_sum, CellImage &out);
-// The mean of channel ch (0 r, 1 g, 2 b) over the n x n block whose top-left cell is (x, y) in
-// the frame's cell coordinates (may be negative, down to -kBoostPad, and up to cols + kBoostPad - n).
+// Channel ch (0 r, 1 g, 2 b) of cell (x, y), frame cell coordinates (-kBoostPad .. cols +
+// kBoostPad - 1; the padding replicates the border), in [0, 1].
+float boost_cell_value(const CellImage &ci, int ch, int x, int y);
+// The sum of channel ch x kBoostOne over the n x n block whose top-left cell is (x, y) in the
+// frame's cell coordinates (may be negative, down to -kBoostPad, and up to cols + kBoostPad - n).
+inline uint32_t boost_block_sum(const CellImage &ci, int ch, int x, int y, int n)
+{
+	const cv::Mat &I = ci.integral[ch];
+	const int x0 = x + kBoostPad, y0 = y + kBoostPad;
+	const uint32_t *r0 = reinterpret_cast<const uint32_t *>(I.ptr<int32_t>(y0));
+	const uint32_t *r1 = reinterpret_cast<const uint32_t *>(I.ptr<int32_t>(y0 + n));
+	return r1[x0 + n] - r1[x0] - r0[x0 + n] + r0[x0];
+}
+// The block's mean, in [0, 1] (the sum / (n^2 kBoostOne), rounded once to float).
 float boost_block_mean(const CellImage &ci, int ch, int x, int y, int n);
+// The block's mean in 1/256 levels, floor(mean x 256) clamped to 0..255: exactly the trainer's
+// quantisation of boost_block_mean, and mean >= t / 256 <=> level >= t for integer t.
+inline int boost_block_level(uint32_t sum, int n)
+{
+	const uint32_t q = (sum >> (kBoostOneShift - 8)) / uint32_t(n * n);
+	return q > 255 ? 255 : int(q);
+}
 
 struct WeakBlock {
 	uint8_t ch = 0;      // 0 r, 1 g, 2 b

@@ -398,7 +398,7 @@ int BoostTrainer::train(BoostModel &out, BoostTrainSummary &sum, std::string &er
 			wsum += w[i];
 		}
 		eps /= wsum;
-		const double e = std::clamp(eps, 1e-10, 0.5);
+		const double e = std::clamp(eps, std::clamp(p.min_error, 1e-10, 0.25), 0.5);
 		wt.alpha = std::log((1 - e) / e); // (5.3)
 		if (!(wt.alpha > 0)) {
 			sum.stop_reason = "no weak tracker better than chance";
@@ -430,6 +430,8 @@ int BoostTrainer::train(BoostModel &out, BoostTrainSummary &sum, std::string &er
 			sum.stop_reason = "stopped by the caller";
 			break;
 		}
+		if (round < p.min_weak)
+			continue;
 		if (train_err <= 0) {
 			sum.stop_reason = "zero training error";
 			break;

@@ -43,6 +43,15 @@ struct BoostTrainParams {
 	double min_improvement = 0.01;  // thesis §9.1.1's epsilon, training error (0..1)
 	int improvement_window = 25;    // tunable: rounds over which the improvement is measured
 	int min_rounds = 10;            // tunable: never stop by the improvement rule before this
+	// tunable: never stop before this many weak trackers, not even at zero training error (an
+	// easy target is separated by one weak tracker; more, each a different rule that also
+	// separates the samples, make the margin a vote among them, which means something on
+	// frames the training never saw).  With zero error left the weights stop changing, and the
+	// random choice of candidates per round keeps the rules different.
+	int min_weak = 1;
+	// tunable: the weighted error alpha is computed from is at least this (alpha <= ln((1 -
+	// e) / e)), so that a weak tracker without errors does not outvote all later ones.
+	double min_error = 1e-10;
 	int candidates = 1000;          // tunable: the pool of weak trackers
 	int per_round = 100;            // tunable: pool members tried per round (0 = all)
 	uint64_t seed = 1;

@@ -103,7 +103,7 @@ TEST(BoostedCells, IntegralBlockMeansEqualBruteForce)
 		double s = 0;
 		for (int yy = y; yy < y + n; ++yy)
 			for (int xx = x; xx < x + n; ++xx)
-				s += ci.rgb.at<cv::Vec3f>(yy + kBoostPad, xx + kBoostPad)[ch];
+				s += boost_cell_value(ci, ch, xx, yy);
 		worst = std::max(worst, std::abs(s / (n * n) - boost_block_mean(ci, ch, x, y, n)));
 	}
 	EXPECT_LT(worst, 1e-5) << "integral-image block mean differs from the brute-force sum";
@@ -116,21 +116,26 @@ TEST(BoostedCells, CellsAreNormalisedMeansAndDarkCellsNeutral)
 	CellImage ci;
 	boost_cell_image(f, 15, 30, ci); // 8 px cells
 	ASSERT_EQ(ci.cell_px, 8);
-	const cv::Vec3f dark = ci.rgb.at<cv::Vec3f>(kBoostPad, kBoostPad);
 	for (int k = 0; k < 3; ++k)
-		EXPECT_NEAR(dark[k], 1.0 / 3, 1e-6);
+		EXPECT_NEAR(boost_cell_value(ci, k, 0, 0), 1.0 / 3, 1e-5);
 	double worst = 0;
 	for (int cy = 1; cy < ci.rows; ++cy)
 		for (int cx = 1; cx < ci.cols; ++cx) {
 			cv::Scalar m = cv::mean(f(cv::Rect(cx * 8, cy * 8, 8, 8)));
 			const double S = m[0] + m[1] + m[2];
-			const cv::Vec3f v = ci.rgb.at<cv::Vec3f>(cy + kBoostPad, cx + kBoostPad);
+			const double v[3] = {boost_cell_value(ci, 0, cx, cy), boost_cell_value(ci, 1, cx, cy),
+			                     boost_cell_value(ci, 2, cx, cy)};
 			worst = std::max({worst, std::abs(v[0] - m[2] / S), std::abs(v[1] - m[1] / S),
 			                  std::abs(v[2] - m[0] / S)});
 		}
-	EXPECT_LT(worst, 1e-5); // exact sums, float division
-	// Padding replicates the border.
-	EXPECT_EQ(ci.rgb.at<cv::Vec3f>(0, kBoostPad + 3), ci.rgb.at<cv::Vec3f>(kBoostPad, kBoostPad + 3));
+	EXPECT_LT(worst, 1e-5); // exact sums, one rounding to 1/65536
+	// Padding replicates the border, on every side.
+	for (int k = 0; k < 3; ++k) {
+		EXPECT_EQ(boost_cell_value(ci, k, 3, -kBoostPad), boost_cell_value(ci, k, 3, 0));
+		EXPECT_EQ(boost_cell_value(ci, k, -kBoostPad, 4), boost_cell_value(ci, k, 0, 4));
+		EXPECT_EQ(boost_cell_value(ci, k, ci.cols + kBoostPad - 1, ci.rows + kBoostPad - 1),
+		          boost_cell_value(ci, k, ci.cols - 1, ci.rows - 1));
+	}
 }
 
 // ---- the four types (thesis §5.2.3) ---------------------------------------------------------------
@@ -539,7 +544,7 @@ TEST(BoostedTracker, OnlineTuneFollowsTargetThroughLightAndColourCastChange)
 	        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 	EXPECT_LT(init_ms, 1000) << "online tuning should take about 250 ms";
 	EXPECT_FALSE(t.has_offline_model());
-	EXPECT_GT(t.model().weak.size(), 0u);
+	EXPECT_GE(t.model().weak.size(), 10u) << "online_min_weak: an easy target still gets an ensemble";
 
 	constexpr int kFrames = 40;
 	int good = 0, visible = 0;
@@ -608,10 +613,12 @@ TEST(BoostedTracker, RejectsBadInputAndKeepsWorking)
 // defeats it: a known limit, docs/boosted-tracker.md).
 TEST(BoostedTracker, ShippedDiverModelFindsTheDiver)
 {
-	BoostedTracker t;
 	std::string err;
-	ASSERT_EQ(t.load_model("config/trackers/diver.boost", err), 0) << err;
-	EXPECT_EQ(t.model().object, "diver");
+	{
+		BoostedTracker t;
+		ASSERT_EQ(t.load_model("config/trackers/diver.boost", err), 0) << err;
+		EXPECT_EQ(t.model().object, "diver");
+	}
 	db::sim::CameraModel cam;
 	cam.mount_pos_m[0] = cam.mount_pos_m[1] = cam.mount_pos_m[2] = 0;
 	db::sim::Scene scene;
@@ -623,28 +630,34 @@ TEST(BoostedTracker, ShippedDiverModelFindsTheDiver)
 	b.pos_m[0] = 3.5; b.pos_m[1] = -2.0; b.pos_m[2] = -1.1;
 	scene.diver.path = {a, b};
 	db::sim::World world;
-	db::sim::Renderer r(cam, world, scene, 3);
 	cv::Mat f;
 	db::sim::FrameTruth truth;
-	const auto p = pose(cam, 0, 0, -0.04); // as in the recordings: the robot floats at the surface
-	r.render(0, p, f, truth);
-	ASSERT_TRUE(truth.diver.visible);
-	auto box = [&](const db::sim::BoxTruth &d) { return cv::Rect2d(d.x_px, d.y_px, d.w_px, d.h_px); };
-	ASSERT_TRUE(t.init(f, cv::Rect(box(truth.diver)) & cv::Rect(0, 0, f.cols, f.rows), err)) << err;
-	int good = 0, n = 0;
-	for (int i = 1; i <= 16; ++i) {
-		r.render(0.5 * i, p, f, truth);
-		if (!truth.diver.visible)
-			continue;
-		++n;
-		const TrackResult res = t.track(f);
-		const cv::Rect2d g = box(truth.diver);
-		const cv::Rect2d grown(g.x - 0.1 * g.width, g.y - 0.1 * g.height, 1.2 * g.width, 1.2 * g.height);
-		good += res.found && grown.contains(cv::Point2d(res.centre));
+	// At the surface as in the sim recordings, and 1 m down (the rendered training views).
+	for (const double z : {-0.04, -1.0}) {
+		db::sim::Renderer r(cam, world, scene, 3);
+		BoostedTracker t;
+		ASSERT_EQ(t.load_model("config/trackers/diver.boost", err), 0) << err;
+		const auto p = pose(cam, 0, 0, z);
+		r.render(0, p, f, truth);
+		ASSERT_TRUE(truth.diver.visible);
+		auto box = [&](const db::sim::BoxTruth &d) { return cv::Rect2d(d.x_px, d.y_px, d.w_px, d.h_px); };
+		ASSERT_TRUE(t.init(f, cv::Rect(box(truth.diver)) & cv::Rect(0, 0, f.cols, f.rows), err)) << err;
+		int good = 0, n = 0;
+		for (int i = 1; i <= 16; ++i) {
+			r.render(0.5 * i, p, f, truth);
+			if (!truth.diver.visible)
+				continue;
+			++n;
+			const TrackResult res = t.track(f);
+			const cv::Rect2d g = box(truth.diver);
+			const cv::Rect2d grown(g.x - 0.1 * g.width, g.y - 0.1 * g.height, 1.2 * g.width, 1.2 * g.height);
+			good += res.found && grown.contains(cv::Point2d(res.centre));
+		}
+		std::printf("  shipped diver model, camera at %.2f m: %d/%d frames with the centre in the diver's box +-10%%\n",
+		            -z, good, n);
+		ASSERT_GE(n, 12);
+		// The centroid of the target cells sits towards the diver's body, the box's centre
+		// between body and fins: the thesis's rule on most frames, not all.
+		EXPECT_GE(good, n * 3 / 4) << "camera at " << -z << " m";
 	}
-	std::printf("  shipped diver model: %d/%d frames with the centre in the diver's box +-10%%\n", good, n);
-	ASSERT_GE(n, 12);
-	// Measured 11 of 16 (the centroid of the target cells sits towards the diver's body, the
-	// box's centre between body and fins); the thesis's rule on most frames.
-	EXPECT_GE(good, n / 2 + 1);
 }
