@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 //
-// Scenario files (config/scenarios/*.ini): the world, the start, the diver and what the diver
-// shows, targets, faults, what the vision stack is asked to do, and the outcome a run must show.
-// The format is documented in docs/simulator.md; every key is checked, and a bad one is reported
-// with file, line and key.
+// Scenario files (config/scenarios/*.ini): the world, the start, the divers and what the diver
+// shows, targets, daylight and glare, faults, what the vision stack is asked to do, and the
+// outcome a run must show.  The scene's sections are read as evaluation sequences read them
+// (sim/scene_ini.h).  The format is documented in docs/simulator.md; every key is checked, and a
+// bad one is reported with file, line and key.
 #ifndef DB_SIM_SCENARIO_H
 #define DB_SIM_SCENARIO_H
 

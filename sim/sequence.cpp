@@ -3,29 +3,21 @@
 // Evaluation sequences (sim/sequence.h): the spec loader, the scripted camera and the render loop.
 #include "sequence.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
-#include <sstream>
 
 #include "db_config.h"
 #include "recorder.h"
 #include "render.h"
+#include "scene_ini.h"
 
 namespace db::sim {
 
 namespace {
-
-constexpr int kMaxDivers = 3; // [diver], [diver2], [diver3]
-
-struct RawDiver {
-	double kick_hz, kick_amplitude_deg, height_m;
-	char gait[16];
-	double suit[3], fin[3];
-};
 
 struct Raw {
 	char name[64];
@@ -34,12 +26,6 @@ struct Raw {
 	double duration_s;
 	char camera[256];
 	char object[64];
-	char world[16];
-	double pool_length, pool_width, pool_start_x, shallow, deep, depth;
-	double attenuation[3], turbidity, backscatter[3], surface_light;
-	bool caustics;
-	RawDiver diver[kMaxDivers];
-	double glare_strength, glint_spacing, glint_size, flicker_hz, shafts, fade_depth;
 	char follow[64];
 	double follow_gain, follow_lag;
 };
@@ -47,17 +33,7 @@ struct Raw {
 #define OFF(f) offsetof(Raw, f)
 #define SZ(f) sizeof(((Raw *)nullptr)->f)
 #define D(sec, key, field, lo, hi, def, help) {sec, key, DB_CONFIG_DOUBLE, OFF(field), 0, lo, hi, def, help}
-#define V3(sec, key, field, lo, hi, def, help) {sec, key, DB_CONFIG_DOUBLES, OFF(field), 3, lo, hi, def, help}
 #define S(sec, key, field, def, help) {sec, key, DB_CONFIG_STRING, OFF(field), SZ(field), 0, 0, def, help}
-#define B(sec, key, field, def, help) {sec, key, DB_CONFIG_BOOL, OFF(field), 0, 0, 0, def, help}
-#define DIVER_KEYS(sec, i)                                                                         \
-	D(sec, "kick_hz", diver[i].kick_hz, 0.1, 5, "1.5", "flipper-kick frequency, Hz"),          \
-	    D(sec, "kick_amplitude_deg", diver[i].kick_amplitude_deg, 0, 60, "25", "deg"),         \
-	    D(sec, "height_m", diver[i].height_m, 1, 2.2, "1.75", "m"),                            \
-	    S(sec, "gait", diver[i].gait, "flutter", "flutter or frog"),                           \
-	    V3(sec, "suit_bgr", diver[i].suit, 0, 255, "40 40 40", "wetsuit colour, B G R"),       \
-	    V3(sec, "fin_bgr", diver[i].fin, 0, 255, "0 200 255", "fin colour, B G R")
-
 const db_config_key keys[] = {
 	S("sequence", "name", name, "", "text; default the file's stem"),
 	S("sequence", "description", description, "", "one line for the results table"),
@@ -65,58 +41,11 @@ const db_config_key keys[] = {
 	D("sequence", "duration_s", duration_s, 0.2, 120, "12", "s of video"),
 	S("sequence", "camera", camera, "config/cameras/front-720x480.ini", "camera model file"),
 	S("sequence", "object", object, "diver", "what the trackers follow: diver, diver2, a target"),
-	S("world", "type", world, "pool", "pool or open_water (beach: camera in air not supported)"),
-	D("world", "pool_length_m", pool_length, 5, 100, "25", "m, along x"),
-	D("world", "pool_width_m", pool_width, 2, 100, "12.5", "m, along y"),
-	D("world", "pool_start_x_m", pool_start_x, -100, 0, "-5", "m, the shallow end's wall"),
-	D("world", "shallow_depth_m", shallow, 0.5, 20, "2", "m"),
-	D("world", "deep_depth_m", deep, 0.5, 20, "4", "m"),
-	D("world", "depth_m", depth, 0.5, 200, "10", "m, sea floor"),
-	V3("world", "attenuation_bgr_per_m", attenuation, -1, 10, "-1 -1 -1", "1/m per channel; -1 = the world's"),
-	D("world", "turbidity_per_m", turbidity, -1, 10, "-1", "1/m; -1 = the world's"),
-	V3("world", "backscatter_bgr", backscatter, -1, 255, "-1 -1 -1", "veiling colour, B G R; -1 = the world's"),
-	D("world", "surface_light", surface_light, -1, 10, "-1", "relative daylight; -1 = the world's"),
-	B("world", "caustics", caustics, "true", "moving light patterns near the surface"),
-	DIVER_KEYS("diver", 0),
-	DIVER_KEYS("diver2", 1),
-	DIVER_KEYS("diver3", 2),
-	D("glare", "strength", glare_strength, 0, 2, "0", "peak extra brightness, x full white; 0 = off"),
-	D("glare", "glint_spacing_m", glint_spacing, 0.1, 5, "0.5", "m between glints on the surface"),
-	D("glare", "glint_size_m", glint_size, 0.01, 1, "0.08", "m, a glint's radius"),
-	D("glare", "flicker_hz", flicker_hz, 0.05, 10, "1.2", "Hz"),
-	D("glare", "shafts", shafts, 0, 1, "0.5", "share of the sun shafts, 0..1"),
-	D("glare", "fade_depth_m", fade_depth, 0.1, 100, "4", "m: glare falls as exp(-depth / this)"),
 	S("camera_path", "follow", follow, "", "an object to turn toward (diver, diver2, a target); empty = none"),
 	D("camera_path", "follow_gain", follow_gain, 0, 1, "0.7", "0..1 of the way toward it"),
 	D("camera_path", "follow_lag_s", follow_lag, 0, 5, "0.5", "s: aims where it was this long ago"),
 };
 constexpr size_t kKeys = sizeof keys / sizeof keys[0];
-
-struct Named {
-	const char *name;
-	double bgr[3];
-};
-const Named kColours[] = {
-	{"red", {0, 0, 255}},      {"green", {0, 200, 0}},      {"blue", {255, 0, 0}},
-	{"yellow", {0, 230, 255}}, {"orange", {0, 140, 255}},   {"white", {255, 255, 255}},
-	{"black", {0, 0, 0}},      {"magenta", {255, 0, 255}},  {"cyan", {255, 255, 0}},
-};
-
-bool number(const std::string &tok, double &v)
-{
-	char *end;
-	v = std::strtod(tok.c_str(), &end);
-	return !tok.empty() && !*end && std::isfinite(v);
-}
-
-std::vector<std::string> split(const char *value)
-{
-	std::istringstream in(value);
-	std::vector<std::string> out;
-	for (std::string t; in >> t;)
-		out.push_back(t);
-	return out;
-}
 
 int set_why(char *why, size_t n, const std::string &s)
 {
@@ -126,93 +55,24 @@ int set_why(char *why, size_t n, const std::string &s)
 
 struct Ctx {
 	SequenceSpec *s;
-	std::vector<DiverWaypoint> paths[kMaxDivers];
+	SceneIniCtx scene;
 };
 
-int list_key(void *user, const char *section, const char *name, const char *value, int, char *why,
+int list_key(void *user, const char *section, const char *name, const char *value, int line, char *why,
 	     size_t whylen)
 {
 	Ctx &c = *static_cast<Ctx *>(user);
+	std::string w;
+	if (const int rc = scene_ini_key(c.scene, section, name, value, line, w))
+		return rc < 0 ? set_why(why, whylen, w) : rc;
 	const std::string sec = section, key = name;
-	const std::vector<std::string> t = split(value);
-	int di = -1;
-	if (sec == "diver")
-		di = 0;
-	else if (sec == "diver2")
-		di = 1;
-	else if (sec == "diver3")
-		di = 2;
-	if (di >= 0 && key == "waypoint") {
-		double v[5];
-		if (t.size() < 4 || t.size() > 5)
-			return set_why(why, whylen, "expected 't_s x y z [yaw_deg]' (m, world frame)");
-		for (size_t i = 0; i < t.size(); i++)
-			if (!number(t[i], v[i]))
-				return set_why(why, whylen, "'" + t[i] + "' is not a number (expected 't_s x y z [yaw_deg]')");
-		std::vector<DiverWaypoint> &p = c.paths[di];
-		if (v[0] < 0 || (!p.empty() && v[0] <= p.back().t_s))
-			return set_why(why, whylen, "waypoint times must be >= 0 and increase");
-		DiverWaypoint w;
-		w.t_s = v[0];
-		for (int i = 0; i < 3; i++)
-			w.pos_m[i] = v[1 + i];
-		if (t.size() == 5)
-			w.yaw_deg = v[4];
-		p.push_back(w);
-		return 1;
-	}
-	if (sec == "targets" && key == "target") {
-		Target g;
-		double v[4];
-		if (t.size() != 7 && t.size() != 9)
-			return set_why(why, whylen, "expected 'name sphere|board x y z radius_m COLOUR' (a colour name or 'b g r')");
-		g.name = t[0];
-		g.shape = t[1];
-		if (g.shape != "sphere" && g.shape != "board")
-			return set_why(why, whylen, "shape '" + g.shape + "' must be sphere or board");
-		for (int i = 0; i < 4; i++)
-			if (!number(t[2 + i], v[i]))
-				return set_why(why, whylen, "'" + t[2 + i] + "' is not a number");
-		for (int i = 0; i < 3; i++)
-			g.pos_m[i] = v[i];
-		g.radius_m = v[3];
-		if (g.radius_m <= 0.01 || g.radius_m > 5)
-			return set_why(why, whylen, "radius_m must be in (0.01, 5]");
-		if (t.size() == 9) {
-			for (int i = 0; i < 3; i++)
-				if (!number(t[6 + i], g.bgr[i]) || g.bgr[i] < 0 || g.bgr[i] > 255)
-					return set_why(why, whylen, "colour '" + t[6 + i] + "' must be 0..255 (b g r)");
-		} else {
-			bool found = false;
-			for (const Named &n : kColours)
-				if (t[6] == n.name) {
-					std::memcpy(g.bgr, n.bgr, sizeof g.bgr);
-					found = true;
-				}
-			if (!found)
-				return set_why(why, whylen, "unknown colour '" + t[6] + "' (red, green, blue, yellow, orange, white, black, magenta, cyan, or 'b g r')");
-		}
-		c.s->scene.targets.push_back(g);
-		return 1;
-	}
-	if (sec == "light" && key == "key") {
-		double v[2];
-		if (t.size() != 2 || !number(t[0], v[0]) || !number(t[1], v[1]))
-			return set_why(why, whylen, "expected 't_s factor' (daylight x [world] surface_light)");
-		std::vector<LightKey> &k = c.s->scene.light;
-		if (v[0] < 0 || (!k.empty() && v[0] <= k.back().t_s))
-			return set_why(why, whylen, "times must be >= 0 and increase");
-		if (v[1] < 0 || v[1] > 10)
-			return set_why(why, whylen, "factor must be in [0, 10]");
-		k.push_back(LightKey{v[0], v[1]});
-		return 1;
-	}
+	const std::vector<std::string> t = scene_ini_split(value);
 	if (sec == "camera_path" && key == "key") {
 		double v[6];
 		if (t.size() != 6)
 			return set_why(why, whylen, "expected 't_s x y z yaw_deg pitch_deg' (m, world; pitch positive looks down)");
 		for (int i = 0; i < 6; i++)
-			if (!number(t[i], v[i]))
+			if (!scene_ini_number(t[i], v[i]))
 				return set_why(why, whylen, "'" + t[i] + "' is not a number");
 		std::vector<CameraKey> &k = c.s->path_keys;
 		if (v[0] < 0 || (!k.empty() && v[0] <= k.back().t_s))
@@ -229,22 +89,6 @@ int list_key(void *user, const char *section, const char *name, const char *valu
 		return 1;
 	}
 	return 0;
-}
-
-// The world type's optics when the spec does not say (as the scenarios' presets).
-void world_preset(World &w)
-{
-	if (w.kind == WorldKind::OpenWater) {
-		w.water.density_kg_m3 = 1025;
-		w.optics.attenuation_bgr_per_m[0] = 0.08, w.optics.attenuation_bgr_per_m[1] = 0.10;
-		w.optics.attenuation_bgr_per_m[2] = 0.45;
-		w.optics.turbidity_per_m = 0.15;
-		w.optics.backscatter_bgr[0] = 110, w.optics.backscatter_bgr[1] = 120, w.optics.backscatter_bgr[2] = 40;
-	} else {
-		w.optics.attenuation_bgr_per_m[0] = 0.04, w.optics.attenuation_bgr_per_m[1] = 0.06;
-		w.optics.attenuation_bgr_per_m[2] = 0.35;
-		w.optics.turbidity_per_m = 0.02;
-	}
 }
 
 std::string stem(const std::string &path)
@@ -349,6 +193,7 @@ bool sequence_load(const std::string &path, SequenceSpec &out, std::string &err)
 	SequenceSpec s;
 	Ctx ctx;
 	ctx.s = &s;
+	scene_ini_init(ctx.scene, s.world, s.scene, false);
 	char e[DB_CONFIG_ERR_LEN];
 	int lines[kKeys];
 	if (db_config_load_lines(path.c_str(), keys, kKeys, &r, list_key, &ctx, lines, e)) {
@@ -366,59 +211,14 @@ bool sequence_load(const std::string &path, SequenceSpec &out, std::string &err)
 		err = path + ": [sequence] camera: " + err;
 		return false;
 	}
-	World &w = s.world;
-	if (!world_kind_parse(r.world, w.kind) || w.kind == WorldKind::Beach) {
-		err = path + ": [world] type: '" + r.world + "' (pool or open_water)";
+	if (!scene_ini_finish(ctx.scene, path, err))
+		return false;
+	const World &w = s.world;
+	if (w.kind == WorldKind::Beach) {
+		err = scene_ini_at(path, scene_ini_line(ctx.scene, "world", "type"), "world", "type",
+				   "'beach': a sequence's world is pool or open_water (a camera in air is not supported)");
 		return false;
 	}
-	world_preset(w);
-	w.pool_length_m = r.pool_length;
-	w.pool_width_m = r.pool_width;
-	w.pool_start_x_m = r.pool_start_x;
-	w.shallow_depth_m = r.shallow;
-	w.deep_depth_m = r.deep;
-	w.depth_m = r.depth;
-	for (int i = 0; i < 3; i++) {
-		if (r.attenuation[i] >= 0)
-			w.optics.attenuation_bgr_per_m[i] = r.attenuation[i];
-		if (r.backscatter[i] >= 0)
-			w.optics.backscatter_bgr[i] = r.backscatter[i];
-	}
-	if (r.turbidity >= 0)
-		w.optics.turbidity_per_m = r.turbidity;
-	if (r.surface_light >= 0)
-		w.optics.surface_light = r.surface_light;
-	w.optics.caustics = r.caustics;
-	static const char *const names[kMaxDivers] = {"diver", "diver2", "diver3"};
-	for (int i = 0; i < kMaxDivers; i++) {
-		if (ctx.paths[i].empty())
-			continue;
-		DiverSpec d;
-		d.present = true;
-		d.name = names[i];
-		d.path = ctx.paths[i];
-		d.kick_hz = r.diver[i].kick_hz;
-		d.kick_amplitude_deg = r.diver[i].kick_amplitude_deg;
-		d.height_m = r.diver[i].height_m;
-		d.gait = r.diver[i].gait;
-		if (d.gait != "flutter" && d.gait != "frog") {
-			err = path + ": [" + names[i] + "] gait: '" + d.gait + "' (flutter or frog)";
-			return false;
-		}
-		std::memcpy(d.suit_bgr, r.diver[i].suit, sizeof d.suit_bgr);
-		std::memcpy(d.fin_bgr, r.diver[i].fin, sizeof d.fin_bgr);
-		if (i == 0)
-			s.scene.diver = d;
-		else
-			s.scene.divers.push_back(d);
-	}
-	SurfaceGlare &g = s.scene.glare;
-	g.strength = r.glare_strength;
-	g.glint_spacing_m = r.glint_spacing;
-	g.glint_size_m = r.glint_size;
-	g.flicker_hz = r.flicker_hz;
-	g.shafts = r.shafts;
-	g.fade_depth_m = r.fade_depth;
 	s.follow = r.follow;
 	s.follow_gain = r.follow_gain;
 	s.follow_lag_s = r.follow_lag;

@@ -5,7 +5,8 @@
 // without physics.  A spec gives the world and its optics, up to three divers (the first is
 // "diver", the others are reported as targets "diver2", "diver3"), coloured targets, daylight
 // keyframes, surface glare, and the camera's path: keyframes of position and heading, optionally
-// turned toward an object ("follow", like a pilot keeping the diver roughly in view).
+// turned toward an object ("follow", like a pilot keeping the diver roughly in view).  The scene's
+// sections are read as scenario files read them (sim/scene_ini.h), without the physics' keys.
 //
 // Deterministic: the same spec gives the same frames and truth.
 #ifndef DB_SIM_SEQUENCE_H
