@@ -363,6 +363,13 @@ int eval_track(const EvalTrackParams &p, std::vector<EvalRow> &rows, double &fps
 			return -EINVAL;
 		}
 	}
+	if (!p.model.empty()) {
+		// A bad model file is reported before the input is read (the rate comes from there).
+		TrackerOptions check;
+		check.model = p.model;
+		if (!tracker_create(p.tracker, check, err))
+			return -EINVAL;
+	}
 	EvalSource src;
 	int rc = src.open(p.input, err);
 	if (rc)

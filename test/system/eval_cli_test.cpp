@@ -101,6 +101,15 @@ TEST_F(EvalCli, RenderTrackScore)
 		EXPECT_GT(field(r.out, "fps"), 0) << r.out;
 		EXPECT_EQ(slurp(dir_->file("s.json")), r.out);
 	}
+	// the boosted tracker with the shipped offline model (divebuddy-train's)
+	{
+		const std::string csv = dir_->file("boosted.csv");
+		const dbtest::Result r = run({ev(), "track", "--tracker", "boosted", "--model",
+					      root() + "config/trackers/diver.boost", "--input", seq + "/video.avi",
+					      "--truth", seq + "/truth.txt", "--csv", csv});
+		ASSERT_EQ(r.status, 0) << r.err;
+		EXPECT_NE(slurp(csv).find("tracker=boosted"), std::string::npos);
+	}
 	// the second diver as the object
 	const dbtest::Result r = run({ev(), "score", "--csv", dir_->file("kcf.csv"), "--truth", seq + "/truth.txt",
 				      "--object", "diver2"});
@@ -171,6 +180,7 @@ TEST(EvalCliErrors, UsageExitsTwo)
 		 {"track", "--tracker", "kcf", "--input", "x.avi", "--init", "1,2,3,4", "--truth", "t", "--csv", "o"},
 		 {"track", "--tracker", "kcf", "--input", "x.avi", "--init", "1,2,3,4", "--fps", "-3", "--csv", "o"},
 		 {"track", "--tracker", "kcf", "--bogus", "1"},
+		 {"track", "--tracker", "kcf", "--input", "x.avi", "--init", "1,2,3,4", "--model", "m", "--csv", "o"},
 		 {"score", "--csv", "a.csv"},
 		 {"render", "only-one"},
 		 {"run"},
@@ -196,6 +206,7 @@ TEST(EvalCliErrors, BadFilesExitOneNamingThem)
 			f << (char)(i * 7919);
 	}
 	std::ofstream(d.file("gt.txt")) << "10,10,50,50\n";
+	std::ofstream(d.file("bad.boost")) << "not a model\n";
 	struct Case {
 		std::vector<std::string> args;
 		std::string named;
@@ -209,6 +220,9 @@ TEST(EvalCliErrors, BadFilesExitOneNamingThem)
 	    {{"score", "--csv", d.file("none.csv"), "--truth", d.file("gt.txt")}, d.file("none.csv")},
 	    {{"score", "--csv", d.file("gt.txt"), "--truth", d.file("gt.txt")}, d.file("gt.txt")},
 	    {{"render", d.file("none.ini"), d.file("out")}, d.file("none.ini")},
+	    {{"track", "--tracker", "boosted", "--model", d.file("bad.boost"), "--input", corrupt, "--init",
+	      "10,10,50,50", "--csv", d.file("o.csv")},
+	     d.file("bad.boost") + ":1"},
 	    {{"run", "--out", d.file("o"), d.file("no-such.ini")}, d.file("no-such.ini")},
 	};
 	for (const Case &c : cases) {
