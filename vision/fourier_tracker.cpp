@@ -10,6 +10,7 @@
 #include <complex>
 
 #include <opencv2/core/hal/intrin.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "ukf.h"
 
@@ -60,8 +61,23 @@ struct FourierDetector::Impl {
 	double ref[kFourierMaxFreqs] = {};                 // normalised to sum 1
 	double dir_v[kFourierDirections][2] = {};          // boxes per frame
 
-	// Geometry of the history.
-	int W = 0, H = 0, gw = 0, gh = 0, x0 = 0, y0 = 0, ncell = 0;
+	// Geometry of the history.  The luminance pass fills a grid of cells (sxc x syc cells a box,
+	// about 8 px each); the boxes are summed from the cells at an origin that follows the scene
+	// (ego-motion), moving by whole cells within the margin (mcx, mcy cells) and by whole boxes
+	// beyond (Ix, Iy: the integer box shift of the scene since the history began).
+	int W = 0, H = 0, gw = 0, gh = 0, ncell = 0;
+	double x0 = 0, y0 = 0; // the box grid's origin in this frame, px
+	int sxc = 1, syc = 1, cw = 1, ch = 1, ncx = 0, ncy = 0, cx0 = 0, cy0 = 0, bx0 = 0, by0 = 0;
+	double rx = 0, ry = 0;                // the box origin's offset from bx0, by0 this frame, cells
+	double Gx = 0, Gy = 0;                // cumulative scene shift in the image, px
+	int Ix = 0, Iy = 0;                   // ... in whole boxes (rounded)
+	std::vector<int> ring_ix, ring_iy;    // Ix, Iy of the frame in each ring slot
+	std::vector<float> cells[2];          // [buffer] ncy x ncx cell means (this frame, the last)
+	int cell_cur = 0;
+	cv::Mat pc_win, pc_a, pc_b, pc_fa, pc_fb, pc_c, pc_r; // phase correlation (preallocated)
+	cv::Point2f shift_px{0, 0};           // the scene's image shift this frame
+	double shift_response = 0;
+	double light_ref = 0, gain = 1;       // light normalisation: first frame's mean / this one's
 	uint64_t n = 0; // frames in the history
 	int head = -1;  // ring slot of the newest frame
 	std::vector<float> ring;            // (λ + 1) x ncell box means
@@ -75,6 +91,7 @@ struct FourierDetector::Impl {
 	std::vector<int8_t> best_dir;
 	std::vector<uint8_t> rest_pass; // the at-rest trajectory passed all tests
 	std::vector<float> best_ratio, best_sub, best_bc, rest_amp, scratch;
+	std::vector<float> band_amp; // 17 x ncell kick-band amplitude of every full trajectory (else 0)
 	float threshold = 0;
 	std::vector<int> order, stack;
 	std::vector<uint8_t> mark;
@@ -174,24 +191,62 @@ struct FourierDetector::Impl {
 		return true;
 	}
 
+	// Cells per box along one axis: the largest divisor of the box size that leaves cells of at
+	// least kCellPx (the ego-motion estimate's resolution and the grid origin's step).
+	static int cells_per_box(int box_px)
+	{
+		constexpr int kCellPx = 8; // tunable: cell size, px
+		for (int s = std::max(1, box_px / kCellPx); s > 1; --s)
+			if (box_px % s == 0)
+				return s;
+		return 1;
+	}
+
 	void start(int w, int h)
 	{
 		W = w;
 		H = h;
+		sxc = cells_per_box(p.box_w_px);
+		syc = cells_per_box(p.box_h_px);
+		cw = p.box_w_px / sxc;
+		ch = p.box_h_px / syc;
+		ncx = W / cw;
+		ncy = H / ch;
+		cx0 = (W - ncx * cw) / 2;
+		cy0 = (H - ncy * ch) / 2;
+		// One box less than fits, when at least 3 remain, leaves the origin room to follow the
+		// scene by up to half a box each way.
 		gw = W / p.box_w_px;
 		gh = H / p.box_h_px;
-		x0 = (W - gw * p.box_w_px) / 2;
-		y0 = (H - gh * p.box_h_px) / 2;
+		if (p.stabilise && gw > 3 && ncx - gw * sxc < sxc)
+			--gw;
+		if (p.stabilise && gh > 3 && ncy - gh * syc < syc)
+			--gh;
+		bx0 = (ncx - gw * sxc) / 2;
+		by0 = (ncy - gh * syc) / 2;
+		rx = ry = 0;
+		x0 = cx0 + bx0 * cw;
+		y0 = cy0 + by0 * ch;
 		ncell = gw * gh;
 		n = 0;
 		head = -1;
+		Gx = Gy = 0;
+		Ix = Iy = 0;
+		shift_px = {0, 0};
+		shift_response = 0;
+		light_ref = 0;
+		gain = 1;
 		ring.assign(size_t(p.run_length + 1) * ncell, 0.f);
+		ring_ix.assign(size_t(p.run_length + 1), 0);
+		ring_iy.assign(size_t(p.run_length + 1), 0);
 		for (int b = 0; b < 2; ++b) {
 			state[b].assign(size_t(kFourierDirections) * planes() * ncell, 0.f);
 			len[b].assign(size_t(kFourierDirections) * ncell, 0);
+			cells[b].assign(size_t(ncx) * ncy, 0.f);
 		}
-		acc16.assign(size_t(gw) * p.box_w_px * 3, 0);
-		acc32.assign(gw, 0);
+		cell_cur = 0;
+		acc16.assign(size_t(ncx) * cw * 3, 0);
+		acc32.assign(ncx, 0);
 		best_amp.assign(ncell, 0.f);
 		best_score.assign(ncell, 0.f);
 		best_dir.assign(ncell, 0);
@@ -201,40 +256,60 @@ struct FourierDetector::Impl {
 		rest_amp.assign(ncell, 0.f);
 		scratch.assign(ncell, 0.f);
 		best_bc.assign(ncell, 0.f);
+		band_amp.assign(size_t(kFourierDirections) * ncell, 0.f);
 		order.reserve(ncell);
 		stack.reserve(ncell);
 		mark.assign(ncell, 0);
 		dets.reserve(size_t(std::max(1, p.max_detections)));
+		const int ph = cv::getOptimalDFTSize(ncy), pw = cv::getOptimalDFTSize(ncx);
+		cv::createHanningWindow(pc_win, cv::Size(ncx, ncy), CV_32F);
+		pc_a.create(ph, pw, CV_32F);
+		pc_b.create(ph, pw, CV_32F);
+		pc_fa.create(ph, pw, CV_32FC2);
+		pc_fb.create(ph, pw, CV_32FC2);
+		pc_c.create(ph, pw, CV_32FC2);
+		pc_r.create(ph, pw, CV_32F);
 	}
 
-	// Mean luminance (B + G + R) / 3 of every box, one pass over the frame: each pixel row's
-	// bytes are added into 16-bit column accumulators (SIMD), which are folded into the boxes
-	// once per box row (and every 256 rows, before 16 bits could overflow).
+	// Mean luminance (B + G + R) / 3 of every cell, one pass over the frame: each pixel row's
+	// bytes are added into 16-bit column accumulators (SIMD), which are folded into the cells
+	// once per cell row (and every 256 rows, before 16 bits could overflow).
 	void luminance(const cv::Mat &bgr, float *out)
 	{
-		const int bw = p.box_w_px, bh = p.box_h_px, span = gw * bw * 3;
+		const int span = ncx * cw * 3;
 		int nrows = 0;
-		for (int r = 0; r < bh; r += p.row_step)
+		for (int r = 0; r < ch; r += p.row_step)
 			++nrows;
-		const float scale = 1.0f / (3.0f * bw * nrows);
+		const float scale = 1.0f / (3.0f * cw * nrows);
 		uint16_t *acc = acc16.data();
-		for (int gy = 0; gy < gh; ++gy) {
+		for (int gy = 0; gy < ncy; ++gy) {
 			std::fill(acc32.begin(), acc32.end(), 0u);
 			std::fill(acc16.begin(), acc16.end(), uint16_t(0));
 			int in_acc = 0;
 			auto fold = [&]() {
-				for (int gx = 0; gx < gw; ++gx) {
-					const uint16_t *a16 = acc + gx * bw * 3;
+				const int n3 = cw * 3;
+				for (int gx = 0; gx < ncx; ++gx) {
+					const uint16_t *a16 = acc + gx * n3;
 					uint32_t s = 0;
-					for (int i = 0; i < bw * 3; ++i)
+					int i = 0;
+#if CV_SIMD128
+					cv::v_uint32x4 vs = cv::v_setzero_u32();
+					for (; i + 8 <= n3; i += 8) {
+						cv::v_uint32x4 lo, hi;
+						cv::v_expand(cv::v_load(a16 + i), lo, hi);
+						vs += lo + hi;
+					}
+					s = cv::v_reduce_sum(vs);
+#endif
+					for (; i < n3; ++i)
 						s += a16[i];
 					acc32[gx] += s;
 				}
 				std::fill(acc16.begin(), acc16.end(), uint16_t(0));
 				in_acc = 0;
 			};
-			for (int r = 0; r < bh; r += p.row_step) {
-				const uint8_t *src = bgr.ptr<uint8_t>(y0 + gy * bh + r) + x0 * 3;
+			for (int r = 0; r < ch; r += p.row_step) {
+				const uint8_t *src = bgr.ptr<uint8_t>(cy0 + gy * ch + r) + cx0 * 3;
 				int i = 0;
 #if CV_SIMD128
 				for (; i + 16 <= span; i += 16) {
@@ -251,9 +326,114 @@ struct FourierDetector::Impl {
 			}
 			if (in_acc)
 				fold();
-			for (int gx = 0; gx < gw; ++gx)
-				out[gy * gw + gx] = float(acc32[gx]) * scale;
+			for (int gx = 0; gx < ncx; ++gx)
+				out[gy * ncx + gx] = float(acc32[gx]) * scale;
 		}
+	}
+
+	// The scene's image shift from the last frame's cells to this one's, px, by phase
+	// correlation (Hann window, the normalised cross-power spectrum's peak, refined by a 3 x 3
+	// centroid).  Also its response (the peak's height, 1 for a pure shift): under
+	// min_shift_response the scene has too little texture and the shift is taken as 0.
+	void ego_motion(const float *now, const float *before)
+	{
+		shift_px = {0, 0};
+		shift_response = 0;
+		auto fill = [&](const float *c, cv::Mat &dst) {
+			double m = 0;
+			for (int i = 0; i < ncx * ncy; ++i)
+				m += c[i];
+			m /= ncx * ncy;
+			dst.setTo(0);
+			for (int y = 0; y < ncy; ++y) {
+				float *d = dst.ptr<float>(y);
+				const float *w = pc_win.ptr<float>(y);
+				for (int x = 0; x < ncx; ++x)
+					d[x] = float((c[y * ncx + x] - m) * w[x]);
+			}
+		};
+		fill(before, pc_a);
+		fill(now, pc_b);
+		cv::dft(pc_a, pc_fa, cv::DFT_COMPLEX_OUTPUT);
+		cv::dft(pc_b, pc_fb, cv::DFT_COMPLEX_OUTPUT);
+		cv::mulSpectrums(pc_fa, pc_fb, pc_c, 0, true);
+		// Regularised whitening C / (|C| + ε): frequencies far below the mean power (mostly
+		// noise on a smooth scene) count less than in pure phase correlation, which keeps the
+		// peak from jumping between neighbouring cells.  The response is normalised so that a
+		// pure shift still gives 1.
+		double msum = 0;
+		for (int y = 0; y < pc_c.rows; ++y) {
+			const cv::Vec2f *c = pc_c.ptr<cv::Vec2f>(y);
+			for (int x = 0; x < pc_c.cols; ++x)
+				msum += std::sqrt(double(c[x][0]) * c[x][0] + double(c[x][1]) * c[x][1]);
+		}
+		const double eps = p.shift_whitening_floor * msum / (pc_c.rows * pc_c.cols) + 1e-12;
+		double wsum = 0;
+		for (int y = 0; y < pc_c.rows; ++y) {
+			cv::Vec2f *c = pc_c.ptr<cv::Vec2f>(y);
+			for (int x = 0; x < pc_c.cols; ++x) {
+				const double m = std::sqrt(double(c[x][0]) * c[x][0] + double(c[x][1]) * c[x][1]);
+				wsum += m / (m + eps);
+				const float k = float(1.0 / (m + eps));
+				c[x] = cv::Vec2f(c[x][0] * k, c[x][1] * k);
+			}
+		}
+		cv::idft(pc_c, pc_r, cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+		if (wsum > 0)
+			pc_r *= double(pc_c.rows * pc_c.cols) / wsum;
+		double vmax;
+		cv::Point pk;
+		cv::minMaxLoc(pc_r, nullptr, &vmax, nullptr, &pk);
+		const int rw = pc_r.cols, rh = pc_r.rows;
+		double sw = 0, sx = 0, sy = 0;
+		for (int j = -1; j <= 1; ++j)
+			for (int i = -1; i <= 1; ++i) {
+				const float v = pc_r.at<float>((pk.y + j + rh) % rh, (pk.x + i + rw) % rw);
+				if (v > 0) {
+					sw += v;
+					sx += v * i;
+					sy += v * j;
+				}
+			}
+		shift_response = vmax;
+		if (!(vmax >= p.min_shift_response) || !(sw > 0))
+			return;
+		double dx = pk.x + sx / sw, dy = pk.y + sy / sw;
+		if (dx > rw / 2.0)
+			dx -= rw;
+		if (dy > rh / 2.0)
+			dy -= rh;
+		// The peak of IDFT(A conj(B)) lies at minus the shift of B (now) against A (before).
+		shift_px = cv::Point2f(float(-dx * cw), float(-dy * ch));
+	}
+
+	// Box means of this frame from the cells, at the (fractional) origin that follows the
+	// scene: the cells on a box's edges count by how much of them it covers, so the grid moves
+	// smoothly with the scene instead of in steps of a cell (which would make every textured
+	// box jump).
+	void boxes_from_cells(const float *c, float *out)
+	{
+		const float s = 1.0f / float(sxc * syc);
+		const int ix = int(std::floor(rx)), iy = int(std::floor(ry));
+		const float fx = float(rx - ix), fy = float(ry - iy);
+		const int ox = bx0 + ix, oy = by0 + iy;
+		for (int by = 0; by < gh; ++by)
+			for (int bx = 0; bx < gw; ++bx) {
+				float sum = 0;
+				for (int j = 0; j <= syc; ++j) {
+					const float wy = j == 0 ? 1 - fy : j == syc ? fy : 1.f;
+					if (wy <= 0)
+						continue;
+					const float *row = c + size_t(oy + by * syc + j) * ncx + ox + bx * sxc;
+					float rs = (1 - fx) * row[0];
+					for (int i = 1; i < sxc; ++i)
+						rs += row[i];
+					if (fx > 0)
+						rs += fx * row[sxc];
+					sum += wy * rs;
+				}
+				out[by * gw + bx] = sum * s;
+			}
 	}
 
 	// Integer trajectory offset of direction d at frame m (boxes): the rounded line m * v.
@@ -268,13 +448,17 @@ struct FourierDetector::Impl {
 	{
 		const int lam = p.run_length, P = planes(), nxt = 1 - cur;
 		const float *old = n > uint64_t(lam) ? &ring[size_t((head + 1) % (lam + 1)) * ncell] : nullptr;
+		// The scene's whole-box steps: this frame's, and since frame n - λ.
+		const int prev = (head + lam) % (lam + 1), oslot = (head + 1) % (lam + 1);
+		const int gx = n > 1 ? Ix - ring_ix[prev] : 0, gy = n > 1 ? Iy - ring_iy[prev] : 0;
+		const int hx = old ? Ix - ring_ix[oslot] : 0, hy = old ? Iy - ring_iy[oslot] : 0;
 		for (int d = 0; d < kFourierDirections; ++d) {
 			int px, py, qx, qy, rx = 0, ry = 0;
 			offset(d, n, px, py);
 			offset(d, n - 1, qx, qy);
 			if (old)
 				offset(d, n - lam, rx, ry);
-			const int sx = px - qx, sy = py - qy, ox = px - rx, oy = py - ry;
+			const int sx = px - qx + gx, sy = py - qy + gy, ox = px - rx + hx, oy = py - ry + hy;
 			const float *src = &state[cur][size_t(d) * P * ncell];
 			float *dst = &state[nxt][size_t(d) * P * ncell];
 			const uint8_t *lsrc = &len[cur][size_t(d) * ncell];
@@ -288,8 +472,11 @@ struct FourierDetector::Impl {
 					const int cs = in ? ys * gw + xs : 0;
 					const int L = in ? lsrc[cs] : 0;
 					float xo = 0;
-					if (L == lam) // the window is full: the sample leaving it is inside
-						xo = old[(y - oy) * gw + (xx - ox)];
+					if (L == lam) { // the window is full: the sample leaving it was inside
+						const int yo = y - oy, xq = xx - ox;
+						if (yo >= 0 && yo < gh && xq >= 0 && xq < gw)
+							xo = old[yo * gw + xq];
+					}
 					ldst[c] = uint8_t(L == lam ? lam : L + 1);
 					if (!in) {
 						dst[c] = v;
@@ -340,19 +527,16 @@ struct FourierDetector::Impl {
 	void score_box(int c)
 	{
 		float amp[kFourierMaxFreqs];
-		best_amp[c] = 0;
 		best_score[c] = 0;
 		best_dir[c] = -1;
 		rest_pass[c] = 0;
 		for (int d = 0; d < kFourierDirections; ++d) {
 			if (len[cur][size_t(d) * ncell + c] < p.run_length)
 				continue;
-			const float band = d == 0 ? rest_amp[c] : amplitudes(d, c, amp, true, false);
-			best_amp[c] = std::max(best_amp[c], band);
+			const float band = band_amp[size_t(d) * ncell + c];
 			if (band < threshold)
 				continue;
-			if (d == 0)
-				amplitudes(d, c, amp, true, false);
+			amplitudes(d, c, amp, true, false);
 			amplitudes(d, c, amp, false, true);
 			const double sub_ratio = band / (amp[0] + kNoiseFloor);
 			if (sub_ratio < p.min_sub_ratio)
@@ -406,6 +590,17 @@ struct FourierDetector::Impl {
 		}
 		std::nth_element(scratch.begin(), scratch.begin() + (3 * nl) / 4, scratch.begin() + nl);
 		threshold = float(std::max(p.min_amplitude, p.scene_factor * scratch[(3 * nl) / 4]));
+		// Every full trajectory's kick-band amplitude, once.
+		for (int c = 0; c < ncell; ++c) {
+			best_amp[c] = 0;
+			for (int d = 0; d < kFourierDirections; ++d) {
+				float b = 0;
+				if (len[cur][size_t(d) * ncell + c] >= p.run_length)
+					b = d == 0 ? rest_amp[c] : amplitudes(d, c, amp, true, false);
+				band_amp[size_t(d) * ncell + c] = b;
+				best_amp[c] = std::max(best_amp[c], b);
+			}
+		}
 		order.clear();
 		for (int c = 0; c < ncell; ++c) {
 			score_box(c);
@@ -489,7 +684,41 @@ struct FourierDetector::Impl {
 		const int slots = p.run_length + 1;
 		head = (head + 1) % slots;
 		float *x = &ring[size_t(head) * ncell];
-		luminance(bgr, x);
+		const float *before = cells[cell_cur].data();
+		cell_cur ^= 1;
+		float *now = cells[cell_cur].data();
+		luminance(bgr, now);
+		// Ego-motion: the grid follows the scene (whole boxes, and whole cells within the margin).
+		if (p.stabilise && n > 0) {
+			ego_motion(now, before);
+			Gx += shift_px.x;
+			Gy += shift_px.y;
+		} else {
+			shift_px = {0, 0};
+		}
+		Ix = int(std::floor(Gx / p.box_w_px + 0.5));
+		Iy = int(std::floor(Gy / p.box_h_px + 0.5));
+		const int mx = ncx - gw * sxc, my = ncy - gh * syc;
+		// (the last cell of the margin is only reached with weight 0: stay a hair inside it)
+		rx = std::clamp((Gx - Ix * p.box_w_px) / cw, double(-bx0), std::max(double(-bx0), mx - bx0 - 1e-3));
+		ry = std::clamp((Gy - Iy * p.box_h_px) / ch, double(-by0), std::max(double(-by0), my - by0 - 1e-3));
+		x0 = cx0 + (bx0 + rx) * cw;
+		y0 = cy0 + (by0 + ry) * ch;
+		ring_ix[head] = Ix;
+		ring_iy[head] = Iy;
+		boxes_from_cells(now, x);
+		// Light: scale to the first frame's median box, so a change of the daylight or the
+		// camera's exposure does not leak into every trajectory's spectrum.  The median, not the
+		// mean: a diver's kick covering part of the view must not modulate the whole grid.
+		std::copy(x, x + ncell, scratch.begin());
+		std::nth_element(scratch.begin(), scratch.begin() + ncell / 2, scratch.begin() + ncell);
+		const double level = scratch[ncell / 2];
+		if (n == 0)
+			light_ref = level;
+		gain = p.normalise_light && level > 1 && light_ref > 1 ? light_ref / level : 1.0;
+		if (gain != 1.0)
+			for (int i = 0; i < ncell; ++i)
+				x[i] = float(x[i] * gain);
 		++n;
 		// ring slot (head + 1) % slots now holds frame n - λ (when n > λ): recurse reads it.
 		recurse(x);
@@ -523,6 +752,9 @@ int FourierDetector::grid_cols() const { return impl_->W ? impl_->gw : 0; }
 int FourierDetector::grid_rows() const { return impl_->W ? impl_->gh : 0; }
 uint64_t FourierDetector::last_ops() const { return impl_->ops; }
 double FourierDetector::last_threshold() const { return impl_->threshold; }
+cv::Point2f FourierDetector::last_shift_px() const { return impl_->W ? impl_->shift_px : cv::Point2f(0, 0); }
+double FourierDetector::last_shift_response() const { return impl_->W ? impl_->shift_response : 0; }
+double FourierDetector::light_gain() const { return impl_->W ? impl_->gain : 1; }
 cv::Point2f FourierDetector::direction_velocity(int d) const { return impl_->velocity(d); }
 
 cv::Rect FourierDetector::box_rect(int col, int row) const
@@ -530,7 +762,8 @@ cv::Rect FourierDetector::box_rect(int col, int row) const
 	const Impl &m = *impl_;
 	if (!m.W || col < 0 || col >= m.gw || row < 0 || row >= m.gh)
 		return {};
-	return {m.x0 + col * m.p.box_w_px, m.y0 + row * m.p.box_h_px, m.p.box_w_px, m.p.box_h_px};
+	return {int(std::lround(m.x0)) + col * m.p.box_w_px, int(std::lround(m.y0)) + row * m.p.box_h_px,
+	        m.p.box_w_px, m.p.box_h_px};
 }
 
 bool FourierDetector::spectrum(int col, int row, int direction, FourierSpectrum &out) const
@@ -569,11 +802,22 @@ struct FourierTracker::Impl {
 	FourierDetector det;
 	Ukf<2, 2> ukf;
 	bool ready = false, tracking = false, have_prior = false;
-	cv::Rect2f prior;
+	cv::Rect2f prior;        // the init region, or (while lost) the last box, moving with the scene
+	int lost_frames = 0;     // frames since the track was lost (the search region grows)
 	int coast = 0;
 	double confidence = 0, dist_m = -1;
-	cv::Rect2f box;
-	cv::Point2f last;
+	cv::Rect2f box;          // the associated detection's box (the kicking region)
+	cv::Point2f last;        // the reported centre (the diver's body: fins + offset)
+	// Diver motion against the scene (ego-motion removed), px per frame, smoothed; the fins'
+	// position in scene coordinates at the last update; the scene's cumulative image shift.
+	cv::Point2f v_rel{0, 0}, scene_pos{0, 0};
+	int since_update = 0;
+	double gx = 0, gy = 0;
+	// Body offset: learnt from the init region at acquisition (the region IS the diver), then
+	// handed over to the motion-based estimate body_lead_s x v_rel.
+	cv::Point2f offset0{0, 0};
+	int since_acquire = 0;
+	bool prior_report = false; // reporting the init region while the detector warms up
 
 	explicit Impl(const FourierTrackerParams &q) : p(q), det(q.detector) {}
 
@@ -588,12 +832,14 @@ struct FourierTracker::Impl {
 	}
 
 	// The motion model (docs/fourier-tracker.md "UKF"): a diver swimming away at
-	// forward_speed_m_s from distance Z closes on the image centre by Z / (Z + v dt).
-	Ukf<2, 2>::State motion(const Ukf<2, 2>::State &x, const cv::Point2f &c) const
+	// forward_speed_m_s from distance Z closes on the image centre by Z / (Z + v dt); the
+	// vehicle's motion (the scene's measured shift) and her own smoothed motion against the
+	// scene are added.
+	Ukf<2, 2>::State motion(const Ukf<2, 2>::State &x, const cv::Point2f &c, const cv::Point2f &u) const
 	{
 		const double z = dist_m > 0 ? dist_m : p.default_distance_m;
 		const double rho = z / (z + p.forward_speed_m_s / p.detector.fps);
-		return Ukf<2, 2>::State(c.x + (x(0) - c.x) * rho, c.y + (x(1) - c.y) * rho);
+		return Ukf<2, 2>::State(c.x + (x(0) - c.x) * rho + u.x, c.y + (x(1) - c.y) * rho + u.y);
 	}
 
 	Ukf<2, 2>::StateCov process_noise(const Ukf<2, 2>::State &x, const cv::Point2f &c) const
@@ -617,32 +863,67 @@ struct FourierTracker::Impl {
 		return R;
 	}
 
+	cv::Point2f body_offset() const
+	{
+		// Fins to body: the diver swims head first, so her body lies ahead of the fins along
+		// her motion against the scene, body_lead_s seconds of it (half her length over her
+		// speed, which makes it independent of distance and focal length).
+		const float lead = float(p.body_lead_s * p.detector.fps);
+		cv::Point2f m(v_rel.x * lead, v_rel.y * lead);
+		const float cap = float(p.max_body_offset_boxes);
+		m.x = std::clamp(m.x, -cap * p.detector.box_w_px, cap * p.detector.box_w_px);
+		m.y = std::clamp(m.y, -cap * p.detector.box_h_px, cap * p.detector.box_h_px);
+		const float w = p.init_offset_s > 0 ? float(std::exp(-since_acquire / (p.init_offset_s * p.detector.fps))) : 0.f;
+		return offset0 * w + m * (1 - w);
+	}
+
 	void acquire(const std::vector<FourierDetection> &ds)
 	{
-		// Thesis §4.2.3: start at the trajectory with the highest low-frequency amplitude
-		// (near the prior when there is one).
+		// Thesis §4.2.3: start at the trajectory with the highest low-frequency amplitude, near
+		// the prior when there is one: the init region, or where the diver was lost (that search
+		// region grows by reacquire_growth_boxes a second; after reacquire_anywhere_s anywhere).
 		const FourierDetection *best = nullptr;
+		const bool anywhere = !have_prior ||
+		                      (lost_frames > 0 && p.reacquire_anywhere_s >= 0 &&
+		                       lost_frames > p.reacquire_anywhere_s * p.detector.fps);
+		const double grow = lost_frames * p.reacquire_growth_boxes / p.detector.fps;
+		const cv::Point2f pc(prior.x + prior.width / 2, prior.y + prior.height / 2);
+		double best_key = 0;
 		for (const FourierDetection &d : ds) {
-			if (have_prior) {
-				const cv::Point2f pc(prior.x + prior.width / 2, prior.y + prior.height / 2);
-				const double gx = prior.width / 2 + p.prior_boxes * p.detector.box_w_px,
-				             gy = prior.height / 2 + p.prior_boxes * p.detector.box_h_px;
-				if (std::abs(d.centre.x - pc.x) > gx || std::abs(d.centre.y - pc.y) > gy)
+			double key = d.amplitude;
+			if (!anywhere) {
+				const double gxp = prior.width / 2 + (p.prior_boxes + grow) * p.detector.box_w_px,
+				             gyp = prior.height / 2 + (p.prior_boxes + grow) * p.detector.box_h_px;
+				const double ex = std::abs(d.centre.x - pc.x) / gxp, ey = std::abs(d.centre.y - pc.y) / gyp;
+				if (ex > 1 || ey > 1)
 					continue;
+				key = d.score / (1 + ex * ex + ey * ey); // near and diver-like, not the loudest
 			}
-			if (!best || d.amplitude > best->amplitude)
+			if (!best || key > best_key) {
 				best = &d;
+				best_key = key;
+			}
 		}
 		if (!best)
 			return;
 		Ukf<2, 2>::StateCov P0 = meas_noise(*best);
 		ukf.init(Ukf<2, 2>::State(best->centre.x, best->centre.y), P0);
+		if (lost_frames == 0 && have_prior) // the init region: learn where the body is
+			offset0 = pc - best->centre;
+		else
+			offset0 = body_offset();
+		since_acquire = 0;
 		tracking = true;
 		have_prior = false;
+		lost_frames = 0;
+		prior_report = false;
 		coast = 0;
+		since_update = 0;
+		scene_pos = cv::Point2f(float(best->centre.x - gx), float(best->centre.y - gy));
 		confidence = best->score;
 		box = best->box;
-		dist_m = distance_from(*best);
+		if (dist_m <= 0)
+			dist_m = distance_from(*best);
 	}
 
 	TrackResult result() const
@@ -650,9 +931,23 @@ struct FourierTracker::Impl {
 		TrackResult r;
 		r.centre = last;
 		r.box = box;
+		if (prior_report) {
+			r.confidence = confidence;
+			r.found = confidence > p.min_confidence;
+			return r;
+		}
 		r.confidence = tracking ? confidence : 0;
 		r.found = tracking && confidence > p.min_confidence;
 		return r;
+	}
+
+	void lose()
+	{
+		tracking = false;
+		have_prior = true;
+		lost_frames = 1;
+		prior = cv::Rect2f(float(ukf.mean()(0)) - box.width / 2, float(ukf.mean()(1)) - box.height / 2,
+		                   box.width, box.height);
 	}
 
 	TrackResult track(const cv::Mat &bgr)
@@ -662,19 +957,49 @@ struct FourierTracker::Impl {
 			r.found = false;
 			return r;
 		}
+		if (bgr.cols != frame_w || bgr.rows != frame_h) {
+			// Another frame size restarts the detector's history; the init region belonged to the
+			// old geometry, so it is neither reported nor used as a prior any more.
+			prior_report = false;
+			if (lost_frames == 0)
+				have_prior = false;
+		}
 		frame_w = bgr.cols;
 		frame_h = bgr.rows;
+		const cv::Point2f sh = det.last_shift_px();
+		gx += sh.x;
+		gy += sh.y;
 		const std::vector<FourierDetection> &ds = det.detections();
 		if (!tracking) {
+			if (have_prior) { // the init region or the lost diver's last place moves with the scene
+				if (lost_frames > 0) {
+					prior.x += sh.x;
+					prior.y += sh.y;
+					++lost_frames;
+				}
+			}
 			acquire(ds);
+			if (!tracking && prior_report) {
+				// Warm-up: the region given to init() is the diver until the detector has a
+				// window's worth of frames (it cannot see anything before); then it fades.
+				const uint64_t warm = uint64_t(det.params().warmup_frames > 0 ? det.params().warmup_frames
+				                                                              : det.params().run_length);
+				if (det.frames() >= warm)
+					confidence *= 0.85;
+				return result();
+			}
 		} else {
 			const cv::Point2f c = image_centre();
 			const Ukf<2, 2>::State m = ukf.mean();
-			auto f = [&](const Ukf<2, 2>::State &x) { return motion(x, c); };
+			const float pv = float(p.predict_with_velocity);
+			const cv::Point2f u(sh.x + pv * v_rel.x, sh.y + pv * v_rel.y);
+			auto f = [&](const Ukf<2, 2>::State &x) { return motion(x, c, u); };
 			if (ukf.predict(f, process_noise(m, c)) < 0) {
-				tracking = false;
+				lose();
 				return result();
 			}
+			++since_update;
+			++since_acquire;
 			auto h = [](const Ukf<2, 2>::State &x) { return x; };
 			const FourierDetection *best = nullptr;
 			double best_d2 = p.gate_mahalanobis * p.gate_mahalanobis;
@@ -699,16 +1024,32 @@ struct FourierTracker::Impl {
 				const double dm = distance_from(*best);
 				if (dm > 0)
 					dist_m = dist_m > 0 ? 0.7 * dist_m + 0.3 * dm : dm;
+				// Her motion against the scene since the last update, smoothed.
+				const cv::Point2f sp(float(ukf.mean()(0) - gx), float(ukf.mean()(1) - gy));
+				const cv::Point2f vi = (sp - scene_pos) * (1.0f / float(std::max(1, since_update)));
+				const float a = float(p.velocity_smoothing);
+				v_rel = v_rel * (1 - a) + vi * a;
+				scene_pos = sp;
+				since_update = 0;
 			} else if (++coast > p.coast_frames) {
-				tracking = false;
+				lose();
 			} else {
 				confidence *= 0.85;
 			}
 		}
 		if (tracking) {
-			last = cv::Point2f(float(ukf.mean()(0)), float(ukf.mean()(1)));
-			box.x = last.x - box.width / 2;
-			box.y = last.y - box.height / 2;
+			const cv::Point2f fins(float(ukf.mean()(0)), float(ukf.mean()(1)));
+			const cv::Point2f off = body_offset();
+			last = fins + off;
+			last.x = std::clamp(last.x, 0.f, float(frame_w - 1));
+			last.y = std::clamp(last.y, 0.f, float(frame_h - 1));
+			box.x = fins.x - box.width / 2; // the kicking region, on the estimate
+			box.y = fins.y - box.height / 2;
+			// Reported: that region grown toward the body, centred on the reported centre.
+			const float w = box.width + 2 * std::abs(off.x), hh = box.height + 2 * std::abs(off.y);
+			TrackResult r = result();
+			r.box = cv::Rect2f(last.x - w / 2, last.y - hh / 2, w, hh);
+			return r;
 		}
 		return result();
 	}
@@ -739,13 +1080,20 @@ bool FourierTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::strin
 	m.tracking = false;
 	m.have_prior = !empty;
 	m.prior = cv::Rect2f(region);
-	m.confidence = 0;
+	m.lost_frames = 0;
+	m.prior_report = !empty && m.p.prior_confidence > 0;
+	m.confidence = empty ? 0 : m.p.prior_confidence;
 	m.dist_m = -1;
 	m.coast = 0;
+	m.v_rel = m.scene_pos = m.offset0 = cv::Point2f(0, 0);
+	m.gx = m.gy = 0;
+	m.since_update = m.since_acquire = 0;
 	m.last = empty ? cv::Point2f(0.5f * (bgr.cols - 1), 0.5f * (bgr.rows - 1))
 	               : cv::Point2f(region.x + region.width / 2.0f, region.y + region.height / 2.0f);
 	m.box = empty ? cv::Rect2f() : cv::Rect2f(region);
 	m.ready = true;
+	m.frame_w = bgr.cols;
+	m.frame_h = bgr.rows;
 	m.det.process(bgr);
 	return true;
 }

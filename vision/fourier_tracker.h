@@ -6,7 +6,8 @@
 //
 //   FourierDetector  the frame is cut into a grid of boxes of κ = box_w_px x box_h_px (BoxSize)
 //                    whose mean luminance (B + G + R) / 3 is taken once per frame in one pass
-//                    over the colour image.  Each box ends 17 space-time trajectories (one at
+//                    over the colour image (via ~8 px cells, scaled to the first frame's light;
+//                    optionally the grid follows the scene's measured shift, `stabilise`).  Each box ends 17 space-time trajectories (one at
 //                    rest, eight directions at a slow and eight at a fast image velocity, a cone
 //                    in XYT, thesis Fig. 4.4/4.5) of λ = run_length frames (RunLength).  Along
 //                    each, the luminance signal's windowed Fourier transform (exponential recency
@@ -17,7 +18,8 @@
 //                    matches a reference diver spectrum (Bhattacharyya coefficient): both of the
 //                    thesis's selection rules, combined.  Several divers are reported.
 //   FourierTracker   the Tracker "fourier": a 2-D position UKF (five sigma points) started at the
-//                    strongest detection and updated with the detection nearest its prediction.
+//                    strongest detection (near the init region, or near where the diver was
+//                    lost) and updated with the detection nearest its prediction.
 //
 // Frames are 8-bit BGR (CV_8UC3) of any size at least 3 x 3 boxes; the caller keeps ownership.
 // A frame of another size than the previous one restarts the history.  Bad input never throws.
@@ -84,6 +86,20 @@ struct FourierParams {
 	                               // fins beat in place; a moving trajectory alone also "sees"
 	                               // periodicity in any texture it slides over (edges, a glider)
 	int warmup_frames = 0;         // frames before detecting; 0 = run_length
+	// Vehicle motion (thesis §4.2: the method "accounts for both diver and vehicle motion"): the
+	// scene's image shift is measured every frame (phase correlation of ~8 px luminance cells)
+	// and the box grid follows it, so a trajectory at rest stays on the same piece of the scene
+	// while the camera pans.  The grid is then one box narrower and lower, to leave room.
+	// Off by default: with it the rendered panning sequences need scene_factor 3 and are
+	// tracked far better, but a camera translating over the lane lines (parallax, which one
+	// shift cannot follow) then gives detections (docs/fourier-tracker.md, "Vehicle motion").
+	bool stabilise = false;
+	double min_shift_response = 0.08; // tunable: weaker correlation peaks = no measurable shift
+	double shift_whitening_floor = 1.0; // tunable: ε of the whitening C / (|C| + ε), x mean |C|
+	                                    // (0 = pure phase correlation)
+	// Light: every frame's box means are scaled to the first frame's mean luminance, so a
+	// change of the daylight or of the camera's exposure does not look like a transient.
+	bool normalise_light = true;
 };
 
 struct FourierDetection {
@@ -127,7 +143,8 @@ public:
 	const std::vector<FourierDetection> &detections() const; // best first; may be empty
 	uint64_t frames() const;         // frames since the history began
 
-	// Grid geometry of the current history (0 before a frame).
+	// Grid geometry of the current history (0 before a frame).  box_rect is where the box lies
+	// in the last frame: with stabilise the grid's origin follows the scene.
 	int grid_cols() const;
 	int grid_rows() const;
 	cv::Rect box_rect(int col, int row) const;
@@ -137,6 +154,12 @@ public:
 	cv::Point2f direction_velocity(int direction) const;
 	// The amplitude a box needed in the last frame: max(min_amplitude, scene_factor x P75).
 	double last_threshold() const;
+	// The scene's image shift measured from the previous frame to this one, px (0 when
+	// stabilise is off or the scene had too little texture), and the correlation peak (0..1).
+	cv::Point2f last_shift_px() const;
+	double last_shift_response() const;
+	// The factor this frame's luminance was scaled by (normalise_light), 1 when off.
+	double light_gain() const;
 	// Arithmetic operations of the last process() after the luminance pass (recursion updates,
 	// window-end removals and spectrum evaluations): independent of λ by construction, counted
 	// where they happen.
@@ -173,6 +196,23 @@ struct FourierTrackerParams {
 	int coast_frames = 8;           // tunable: frames without an update before the target is lost
 	double min_confidence = 0.2;    // found = confidence above this
 	double prior_boxes = 1.5;       // init region: detections within this (+ half its size) win
+	// While lost, the search keeps to the last place (moving with the scene), growing by this
+	// many boxes a second; after reacquire_anywhere_s (< 0: never) any detection may start a track.
+	double reacquire_growth_boxes = 2.0; // tunable
+	double reacquire_anywhere_s = 4.0;   // tunable
+	// Until the detector's first full window (λ frames) the init region is reported as found
+	// with this confidence (the region is the diver; nothing has been measured yet), fading by
+	// 0.85 a frame after; 0 = report not found until the first detection.
+	double prior_confidence = 0.3;
+	// The reported centre is the body, not the fins: fins + body_lead_s x her image velocity
+	// against the scene (half a diver's length over her speed, ~1.1 m / 0.45 m/s), at most
+	// max_body_offset_boxes; just after acquisition the init region's own offset, handed over
+	// with time constant init_offset_s.
+	double body_lead_s = 0;           // tunable; 0 = off (the default: see the doc, it hurt)
+	double max_body_offset_boxes = 4; // tunable
+	double init_offset_s = 0;         // tunable; 0 = off
+	double velocity_smoothing = 0.1;  // tunable: EMA weight of each update's velocity
+	double predict_with_velocity = 0; // tunable: share of that velocity in the UKF's prediction
 	FourierDistanceFit distance;    // see FourierDistanceFit
 };
 
@@ -187,8 +227,9 @@ public:
 	// acquisition prefers detections near it, and the filter starts there); an empty region
 	// (cv::Rect()) means no prior, the strongest detection anywhere is taken.  false with err for
 	// a bad frame (empty, not CV_8UC3, smaller than 3 x 3 boxes) or a non-empty region not wholly
-	// inside it.  The Fourier detector needs λ frames before the first detection: track() returns
-	// found = false until then.
+	// inside it.  The Fourier detector needs λ frames before the first detection: until then
+	// track() reports the region itself (found, confidence prior_confidence: the caller says the
+	// diver is there and nothing has been measured yet), or found = false without a region.
 	bool init(const cv::Mat &bgr, const cv::Rect &region, std::string &err) override;
 	// The UKF position (centre), the associated detection's box (or the last one, centred on the
 	// estimate) and a confidence: the detection's score, fading while coasting.

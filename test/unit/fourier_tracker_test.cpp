@@ -407,3 +407,55 @@ TEST(FourierTracker, BadInput)
 	EXPECT_EQ(det.process(cv::Mat(40, 40, CV_8UC3)), -ERANGE);
 	EXPECT_EQ(FourierDetector::default_reference().size(), 8u);
 }
+
+// (9) Vehicle motion: a textured scene panned by a known shift per frame is measured to within
+// 0.75 px (a tenth of an 8 px cell; the 3 x 3 centroid is biased toward whole cells), with the right sign (scene moving left and down), and the stabilised grid follows it.
+TEST(FourierDetector, MeasuresTheScenesShift)
+{
+	cv::Mat big(600, 900, CV_8UC3);
+	cv::RNG rng(3);
+	rng.fill(big, cv::RNG::UNIFORM, 0, 255);
+	cv::GaussianBlur(big, big, cv::Size(0, 0), 6);
+	cv::normalize(big, big, 0, 255, cv::NORM_MINMAX);
+	FourierParams p;
+	p.stabilise = true;
+	FourierDetector det(p);
+	const int x00 = 60, y00 = 60;
+	for (int i = 0; i < 8; ++i) {
+		ASSERT_EQ(det.process(big(cv::Rect(x00 + 7 * i, y00 - 3 * i, 720, 480)).clone()), 0);
+		if (i == 0)
+			continue;
+		EXPECT_NEAR(det.last_shift_px().x, -7, 0.75) << "frame " << i;
+		EXPECT_NEAR(det.last_shift_px().y, 3, 0.75) << "frame " << i;
+		EXPECT_GT(det.last_shift_response(), 0.5);
+	}
+	// The grid is one box narrower and lower, to leave it room to follow.
+	EXPECT_EQ(det.grid_cols(), 17);
+	EXPECT_EQ(det.grid_rows(), 14);
+	FourierDetector still;
+	ASSERT_EQ(still.process(big(cv::Rect(0, 0, 720, 480)).clone()), 0);
+	EXPECT_EQ(still.grid_cols(), 18) << "stabilise is off by default";
+	EXPECT_EQ(still.last_shift_px().x, 0);
+}
+
+// (10) A region is the diver until the detector can see anything: reported as found, at the
+// region, with the low prior confidence, during the λ-frame warm-up; without a region not.
+TEST(FourierTracker, ReportsTheRegionDuringWarmUp)
+{
+	const Sequence &q = kicking();
+	const sim::BoxTruth &t0 = q.truth[0].diver;
+	ASSERT_TRUE(t0.visible);
+	const cv::Rect region(int(t0.x_px), int(t0.y_px), int(t0.w_px), int(t0.h_px));
+	FourierTracker tr, none;
+	std::string err;
+	ASSERT_TRUE(tr.init(q.frames[0], region, err)) << err;
+	ASSERT_TRUE(none.init(q.frames[0], cv::Rect(), err)) << err;
+	for (int i = 1; i < kWarm - 1; ++i) {
+		const TrackResult r = tr.track(q.frames[i]);
+		EXPECT_TRUE(r.found) << "frame " << i;
+		EXPECT_NEAR(r.centre.x, region.x + region.width / 2.0, 1);
+		EXPECT_NEAR(r.centre.y, region.y + region.height / 2.0, 1);
+		EXPECT_LE(r.confidence, FourierTrackerParams().prior_confidence);
+		EXPECT_FALSE(none.track(q.frames[i]).found) << "frame " << i;
+	}
+}
