@@ -263,11 +263,13 @@ int main(int argc, char **argv)
 		}
 	const double gray_ms = 1e3 * gray_s / gray_n;
 	char buf[256];
-	std::snprintf(buf, sizeof buf, ", \"baseline\": 500, \"ratio\": %.4f, \"ms_per_frame\": %.4f",
-	              (1e3 / base.ms_per_frame) / 500, base.ms_per_frame);
+	// "baseline" is what was measured in the same run (the grey conversion); goals are "goal".
+	std::snprintf(buf, sizeof buf, ", \"goal\": 500, \"ms_per_frame\": %.4f", base.ms_per_frame);
 	line("tracker.fourier_fps_720x480", 1e3 / base.ms_per_frame, "frames/s", buf);
-	std::snprintf(buf, sizeof buf, ", \"baseline\": 3, \"ratio\": %.4f, \"tracker_ms\": %.4f, \"gray_ms\": %.4f",
-	              base.ms_per_frame / gray_ms / 3, base.ms_per_frame, gray_ms);
+	std::snprintf(buf, sizeof buf,
+	              ", \"baseline\": %.4f, \"baseline_unit\": \"ms\", \"ratio\": %.4f, \"goal\": 3, "
+	              "\"tracker_ms\": %.4f, \"baseline_name\": \"cv::cvtColor BGR2GRAY, 720x480, one thread\"",
+	              gray_ms, base.ms_per_frame / gray_ms, base.ms_per_frame);
 	line("tracker.fourier_vs_gray_ratio", base.ms_per_frame / gray_ms, "x", buf);
 	line("tracker.fourier_accuracy", base.accuracy, "fraction");
 
