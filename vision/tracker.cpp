@@ -4,6 +4,7 @@
 #include "tracker.h"
 #include "boosted.h"
 #include "fourier_tracker.h"
+#include "fused_tracker.h"
 #include "tracker_opencv.h"
 
 #include <algorithm>
@@ -488,6 +489,8 @@ std::unique_ptr<Tracker> tracker_create(const std::string &name, std::string &er
 		return std::make_unique<FourierTracker>();
 	if (name == "boosted")
 		return std::make_unique<BoostedTracker>();
+	if (name == "fourier-colour")
+		return std::make_unique<FusedDiverTracker>();
 	std::string all;
 	for (const std::string &n : tracker_names())
 		all += (all.empty() ? "" : ", ") + n;
@@ -507,6 +510,11 @@ std::unique_ptr<Tracker> tracker_create(const std::string &name, const TrackerOp
 		p.detector.fps = opt.fps;
 		return std::make_unique<FourierTracker>(p);
 	}
+	if (name == "fourier-colour" && opt.fps > 0 && opt.model.empty()) {
+		FusedTrackerParams p;
+		p.fourier.fps = opt.fps;
+		return std::make_unique<FusedDiverTracker>(p);
+	}
 	if (name == "boosted" && !opt.model.empty()) {
 		auto b = std::make_unique<BoostedTracker>();
 		if (b->load_model(opt.model, err) != 0)
@@ -524,7 +532,7 @@ std::unique_ptr<Tracker> tracker_create(const std::string &name, const TrackerOp
 
 std::vector<std::string> tracker_names()
 {
-	return {"blob", "histogram", "meanshift", "boosted", "fourier", "csrt", "kcf"};
+	return {"blob", "histogram", "meanshift", "boosted", "fourier", "fourier-colour", "csrt", "kcf"};
 }
 
 } // namespace db::vision
