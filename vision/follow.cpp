@@ -104,6 +104,10 @@ const KeyDef kKeys[] = {
     {"blob", "min_halfwidth", DB_CONFIG_DOUBLE, F(blob) + offsetof(BlobParams, min_halfwidth), 0, 0, 1, "colour band at least this either side (normalised rg)"},
     {"blob", "min_confidence", DB_CONFIG_DOUBLE, F(blob) + offsetof(BlobParams, min_confidence), 0, 0, 1, "below this the target is lost"},
     {"blob", "min_area_px", DB_CONFIG_INT, F(blob) + offsetof(BlobParams, min_area_px), 0, 1, 1000000, "smaller components are noise, px (of the scaled frame)"},
+    {"blob", "open_px", DB_CONFIG_INT, F(blob) + offsetof(BlobParams, open_px), 0, 0, 99, "opening (speckle) kernel, px of the scaled frame; 0: off"},
+    {"blob", "close_px", DB_CONFIG_INT, F(blob) + offsetof(BlobParams, close_px), 0, 0, 99, "closing (holes) kernel, px of the scaled frame; 0: off"},
+    {"blob", "area_adapt", DB_CONFIG_DOUBLE, F(blob) + offsetof(BlobParams, area_adapt), 0, 0, 1, "the confidence's reference area moves this fraction toward each found area; 0: the learned one"},
+    {"blob", "join_scale", DB_CONFIG_DOUBLE, F(blob) + offsetof(BlobParams, join_scale), 0, 0, 100, "parts within this x sqrt(the largest's area) are one target (both fins); 0: the largest alone"},
     PID("yaw", yaw, "yaw rate fraction per x offset"),
     {"yaw", "tau_s", DB_CONFIG_DOUBLE, S(x_tau_s), 0, 0, 10, "low-pass of the x offset, s"},
     PID("depth", depth, "m/s per y offset"),
@@ -340,8 +344,13 @@ struct FollowTracker::Impl {
 	// model that crept onto the background would otherwise be kept.
 	void relearn(const cv::Mat &img, const TrackResult &r)
 	{
-		const cv::Rect inner = cv::Rect(int(std::lround(r.centre.x - r.box.width / 4)), int(std::lround(r.centre.y - r.box.height / 4)),
-						std::max(2, int(r.box.width / 2)), std::max(2, int(r.box.height / 2))) &
+		// A blob of joined parts (both fins) is learned on its largest part: the middle of the
+		// joined box is the wetsuit between them.
+		const auto *blob = dynamic_cast<const BlobTracker *>(tr.get());
+		const cv::Rect2f on = blob ? blob->part_box() : r.box;
+		const cv::Point2f oc(on.x + on.width / 2, on.y + on.height / 2);
+		const cv::Rect inner = cv::Rect(int(std::lround(oc.x - on.width / 4)), int(std::lround(oc.y - on.height / 4)),
+						std::max(2, int(on.width / 2)), std::max(2, int(on.height / 2))) &
 				       cv::Rect(0, 0, img.cols, img.rows);
 		std::string err;
 		std::unique_ptr<Tracker> fresh = maker ? maker() : nullptr;

@@ -62,6 +62,9 @@ struct FollowParams {
 		b.k_sigma = 4.0;        // tunable
 		b.min_halfwidth = 0.06; // tunable
 		b.min_confidence = 0.05; // tunable
+		b.open_px = 0;          // tunable: a fin seen edge-on is 2-3 px thick at half size; an opening erases it
+		b.area_adapt = 0.1;     // tunable: the fins' area swings with the kick and falls with range
+		b.join_scale = 10;      // tunable: both fins are one target (their middle does not kick)
 		return b;
 	}();
 	ServoParams servo;

@@ -45,13 +45,13 @@ struct PidParams {
 struct ServoParams {
 	// Errors: x and y offsets as a fraction of the half-width / half-height (-1..1); range as
 	// (desired - size) / desired.
-	PidParams yaw{0.6, 0.05, 0.3, 0.3, 1.0, 0.04};      // -> yaw rate, fraction of yaw_rate_max_rad_s
-	PidParams depth{0.5, 0.02, 0.05, 0.1, 0.3, 0.10};    // -> depth rate, m/s
+	PidParams yaw{0.8, 0.2, 0.5, 0.4, 1.0, 0.04};      // -> yaw rate, fraction of yaw_rate_max_rad_s
+	PidParams depth{0.35, 0, 0, 0, 0.15, 0.10};    // -> depth rate, m/s
 	PidParams range{3.0, 0.6, 0.3, 0.5, 0.6, 0.05};     // -> surge, -1..1
 	double min_surge = 0;         // tunable: lowest surge (0: a target too near gives no backing off)
 	double cruise_surge = 0.3;    // tunable: surge when the tracker gives no size (centred target)
 	double turn_cut = 0.8;        // tunable: surge scaled by 1 - |x offset| / turn_cut (turn first)
-	double desired_size = 0.08;   // tunable: the target's size (sqrt of box area / image height) to keep
+	double desired_size = 0.22;   // tunable: the target's size (sqrt of box area / image height) to keep
 	double x_tau_s = 0.15;        // tunable: low-pass of the x offset, s
 	double y_tau_s = 0.6;         // tunable: of the y offset (the kick moves the fins up and down)
 	double size_tau_s = 0.8;      // tunable: of the size

@@ -102,7 +102,7 @@ struct BlobTracker::Impl {
 	double halfwidth = 0;    // |hi - mean| in (r, g), the colour-distance scale
 	double learned_area = 0; // pixels of the target's blob at init
 	cv::Point2f last;
-	cv::Rect2f last_box;
+	cv::Rect2f last_box, last_part;
 	bool lost = true;
 
 	cv::Mat rg, bright, seg, labels, stats, centroids; // reused between frames
@@ -158,6 +158,39 @@ struct BlobTracker::Impl {
 		return cv::Rect2f(float(stats.at<int>(i, cv::CC_STAT_LEFT)), float(stats.at<int>(i, cv::CC_STAT_TOP)),
 		                  float(stats.at<int>(i, cv::CC_STAT_WIDTH)), float(stats.at<int>(i, cv::CC_STAT_HEIGHT)));
 	}
+
+	cv::Point2f centroid_of(int i) const
+	{
+		return cv::Point2f(float(centroids.at<double>(i, 0)), float(centroids.at<double>(i, 1)));
+	}
+
+	// Component i and the parts joined to it (join_scale): their union box, their total area
+	// and the centre (i's centroid alone, the union box's centre when parts were joined).
+	struct Joined {
+		cv::Rect2f box;
+		cv::Point2f centre;
+		double area = 0;
+	};
+	Joined join(int i) const
+	{
+		Joined j{box_of(i), centroid_of(i), double(stats.at<int>(i, cv::CC_STAT_AREA))};
+		if (p.join_scale <= 0)
+			return j;
+		const double reach = p.join_scale * std::sqrt(j.area);
+		const cv::Point2f c = j.centre;
+		bool joined = false;
+		for (int k = 1; k < stats.rows; ++k) {
+			const int area = stats.at<int>(k, cv::CC_STAT_AREA);
+			if (k == i || area < p.min_area_px || cv::norm(centroid_of(k) - c) > reach)
+				continue;
+			j.box |= box_of(k);
+			j.area += area;
+			joined = true;
+		}
+		if (joined)
+			j.centre = cv::Point2f(j.box.x + j.box.width / 2, j.box.y + j.box.height / 2);
+		return j;
+	}
 };
 
 BlobTracker::BlobTracker(const BlobParams &p) : impl_(std::make_unique<Impl>()) { impl_->p = p; }
@@ -192,9 +225,11 @@ bool BlobTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::string &
 		err = "the region's colour does not form a blob (too varied or too small)";
 		return false;
 	}
-	n.learned_area = n.stats.at<int>(i, cv::CC_STAT_AREA);
-	n.last_box = n.box_of(i);
-	n.last = cv::Point2f(float(n.centroids.at<double>(i, 0)), float(n.centroids.at<double>(i, 1)));
+	const Impl::Joined j = n.join(i);
+	n.learned_area = j.area;
+	n.last_box = j.box;
+	n.last_part = n.box_of(i);
+	n.last = j.centre;
 	n.lost = false;
 	n.ready = true;
 	*impl_ = std::move(n);
@@ -220,18 +255,21 @@ TrackResult BlobTracker::track(const cv::Mat &bgr)
 		m.lost = true;
 		return r;
 	}
-	const double area = m.stats.at<int>(i, cv::CC_STAT_AREA);
+	const Impl::Joined j = m.join(i);
+	const double area = j.area;
 	const double area_term = std::min(area, m.learned_area) / std::max(area, m.learned_area);
 	const cv::Scalar c = cv::mean(m.rg, m.labels == i);
 	const double d = std::hypot(c[0] - m.mean_rg[0], c[1] - m.mean_rg[1]);
 	const double colour_term = std::max(0.0, 1.0 - d / m.halfwidth);
 	r.confidence = area_term * colour_term;
-	r.box = m.box_of(i);
-	r.centre = cv::Point2f(float(m.centroids.at<double>(i, 0)), float(m.centroids.at<double>(i, 1)));
+	r.box = j.box;
+	r.centre = j.centre;
 	r.found = r.confidence >= m.p.min_confidence;
 	if (r.found) {
 		m.last = r.centre;
 		m.last_box = r.box;
+		m.last_part = m.box_of(i);
+		m.learned_area += std::clamp(m.p.area_adapt, 0.0, 1.0) * (area - m.learned_area);
 	} else {
 		r.centre = m.last;
 		r.box = m.last_box;
@@ -239,6 +277,8 @@ TrackResult BlobTracker::track(const cv::Mat &bgr)
 	m.lost = !r.found;
 	return r;
 }
+
+cv::Rect2f BlobTracker::part_box() const { return impl_->last_part; }
 
 // ==== HistogramTracker ==========================================================================
 

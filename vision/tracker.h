@@ -61,6 +61,17 @@ struct BlobParams {
 	int min_area_px = 30;          // tunable: smaller components are noise
 	double search_radius_frac = 0.3; // tunable: components this far (x frame width) from the last centre are ignored
 	double min_confidence = 0.15;  // tunable: below this the target is lost
+	// A target of several parts of one colour (a diver's two fins, kicking in antiphase): the
+	// components whose centroid lies within join_scale x sqrt(area of the largest) of its
+	// centroid are one target; the result's box is their union and its centre the box's centre
+	// (between the fins: the kick moves each fin up and down, not the pair's middle).  Scaled
+	// by the part's size, so the same value holds at any range.  0: the largest component alone.
+	double join_scale = 0;         // tunable
+	// The confidence's area term compares the blob with a reference area, the learned one; a
+	// target whose area changes by itself (fins face-on, then edge-on, twice a kick; a diver
+	// swimming off) would fall below min_confidence while in plain view.  With area_adapt > 0
+	// the reference moves this fraction of the way to each found blob's area (per frame).
+	double area_adapt = 0;         // tunable: 0..1; 0: the learned area stays the reference
 };
 
 class BlobTracker : public Tracker {
@@ -72,6 +83,11 @@ public:
 	const char *name() const override { return "blob"; }
 	bool init(const cv::Mat &bgr, const cv::Rect &region, std::string &err) override;
 	TrackResult track(const cv::Mat &bgr) override;
+	// The box of the largest component (the part the colour was learned on) in the last frame
+	// the target was found in (init's, before any); the same as track()'s box when join_scale
+	// is 0.  A model learned again should be learned on it, not on the middle of a joined box
+	// (a diver's wetsuit between the fins).
+	cv::Rect2f part_box() const;
 
 private:
 	struct Impl;

@@ -18,11 +18,12 @@
 // (build/<target>/bench/ -> build/<target>/bin/).  Writes follow_5min.ini and follow_5min.txt
 // (the run's console) into DIR.
 //
-// A 5-minute FOLLOW is costly (config/dialog.ini's distance and time limits), so the dialog would
-// ask for a YES first; the run's working folder is a copy of the repository's config/ whose
-// dialog.ini has those limits off and whose corpus has this program ten times, so the language
-// model does not read "1 0 0" as a misread shorter one and the program runs as read (the dialog is
-// not what is measured here).
+// A 5-minute FOLLOW is costly (config/dialog.ini's execution-time limit, 120 s), so the robot asks
+// on its OLED before running it; the diver answers with the YES card, and the program as read runs
+// (docs/dialog.md: YES runs what was read, even when the language model would rather have read a
+// shorter one).  The run uses the repository's config/ as it is: the figure is the system as a
+// diver would use it, the dialog included.  The console's prompt and confirmation lines are
+// printed with the figures.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -65,13 +66,13 @@ std::string scenario_text()
 	     "[camera]\nmodel = config/cameras/front-720x480.ini\nrecord = false\n\n"
 	     "[diver]\nkick_hz = 1.5\ngait = flutter\n"
 	     "waypoint = 0 6.0 -3.0 -2.0\nwaypoint = 12 3.5 -1.0 -2.0\n"
-	     "waypoint = 17 3.5 0.0 -2.0 180\nwaypoint = 28.2 3.5 0.0 -2.0 180\n"
-	     "waypoint = 29.2 3.5 0.0 -2.0 0\n";
+	     "waypoint = 17 3.5 0.0 -2.0 180\nwaypoint = 29.7 3.5 0.0 -2.0 180\n"
+	     "waypoint = 30.7 3.5 0.0 -2.0 0\n";
 	// Away down the pool to (10, 3.5), then the oval x = 10 - 6.5 cos(th), y = 3.5 sin(th) from
 	// th = pi/2 (heading +x), clockwise seen from above (turning right first), 110 s a
 	// lap, two and a half laps, the depth rising and sinking between 2.0 and 2.5 m.
-	s << "waypoint = 34 3.5 0.0 -2.0\nwaypoint = 58 10.0 3.5 -2.2\n";
-	const double t0 = 58, lap_s = 110, end = 34 + 310;
+	s << "waypoint = 35.5 3.5 0.0 -2.0\nwaypoint = 59.5 10.0 3.5 -2.2\n";
+	const double t0 = 59.5, lap_s = 110, end = 35.5 + 310;
 	for (double t = t0 + 5; t <= end + 1e-9; t += 5) {
 		const double th = M_PI / 2 - 2 * M_PI * (t - t0) / lap_s;
 		char b[96];
@@ -80,7 +81,9 @@ std::string scenario_text()
 		s << b;
 	}
 	s << "\n[cards]\n";
-	const int ids[] = {49, 39, 1, 0, 0, 10}; // TUNETRACKER FOLLOW 1 0 0 EXECUTE
+	// TUNETRACKER FOLLOW 1 0 0 EXECUTE, then YES when the robot asks (it reads EXECUTE at about
+	// 26.8 s and asks at once; the diver shows YES 1.7 s after EXECUTE, as the next card).
+	const int ids[] = {49, 39, 1, 0, 0, 10, 43};
 	double t = 18;
 	for (int id : ids) {
 		char b[80];
@@ -125,31 +128,32 @@ int main(int argc, char **argv)
 	std::ofstream(scenario) << scenario_text();
 	if (!std::ifstream(scenario))
 		fail("cannot write " + scenario);
-	dbtest::TempDir run, cwd;
+	dbtest::TempDir run;
 	char here[4096];
 	if (!getcwd(here, sizeof here))
 		fail("getcwd");
 	std::string bins = bin_dir(argv[0]);
 	if (bins[0] != '/')
 		bins = std::string(here) + "/" + bins;
-	const std::string cp = "cp -r '" + std::string(here) + "/config' '" + cwd.path + "/config' && sed -i "
-			       "'s/^limit = .*/limit = -1/; s/^confirm_if_differs = .*/confirm_if_differs = false/' '" +
-			       cwd.path + "/config/dialog.ini' && for i in 1 2 3 4 5 6 7 8 9 10; do echo "
-			       "'TUNETRACKER FOLLOW 1 0 0 EXECUTE' >> '" + cwd.path + "/config/robochat-corpus.txt'; done";
-	if (std::system(cp.c_str()) != 0)
-		fail("cannot copy config/ to " + cwd.path);
 	const std::string abs_scenario = scenario[0] == '/' ? scenario : std::string(here) + "/" + scenario;
-	if (chdir(cwd.path.c_str()) != 0)
-		fail("cannot enter " + cwd.path);
 	const auto w0 = std::chrono::steady_clock::now();
 	dbtest::Result r = dbtest::run({bins + "/divebuddy-sim", "--launch", "--scenario", abs_scenario, "--quiet",
 					"--run-dir", run.path, "--record"});
-	if (chdir(here) != 0)
-		fail("cannot go back to " + std::string(here));
 	const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
 	std::ofstream(out_dir + "/follow_5min.txt") << r.out << r.err;
 	if (r.status != 0 && r.status != 1)
 		fail("divebuddy-sim exited " + std::to_string(r.status) + ": " + r.err);
+	// The dialog: asked, answered YES, and ran the program as read.
+	{
+		std::istringstream con(r.out);
+		for (std::string l; std::getline(con, l);)
+			if (l.rfind("[vision]", 0) == 0 &&
+			    (l.find("dialog: confirm?") != std::string::npos || l.find("dialog: decision:") != std::string::npos ||
+			     l.find("dialog: show YES") != std::string::npos || l.find("dialog: run:") != std::string::npos))
+				std::printf("# %s\n", l.c_str());
+	}
+	if (r.out.find("dialog: run: TUNETRACKER FOLLOW_DIVER 1 0 0 EXECUTE") == std::string::npos)
+		fail("the dialog did not run the program as read (see " + out_dir + "/follow_5min.txt)");
 	// The follow: from the first FOLLOW_DIVER command to the end of the program.
 	const double t0 = stamp_of(r.out, "FOLLOW_DIVER 300s");
 	double t1 = stamp_of(r.out, "exec: done");

@@ -2,7 +2,7 @@
 //
 // The closed-loop follow in the simulator (config/scenarios/pool-follow.ini, docs/servo.md): the
 // diver shows TUNETRACKER FOLLOW 9 EXECUTE, turns round and swims off down the pool changing
-// direction and depth; the robot learns the fins and follows for 27 s.  Judged from the run's
+// direction and depth; the robot learns a fin, tracks both fins as one target and follows for 27 s.  Judged from the run's
 // outputs: camera_truth.txt (the diver's box in every frame) for how much of the follow the diver
 // stayed in the middle of the view, truth.csv for how far the robot went after the diver.
 //
@@ -128,7 +128,7 @@ TEST(Follow, TheRobotLearnsTheFinsAndFollowsTheDiverInView)
 	const double in_view = double(visible) / n, in_middle = double(central) / n;
 	std::printf("  follow: %d frames, diver visible %.3f, in the central 40%% %.3f\n", n, in_view, in_middle);
 	EXPECT_GE(in_view, 0.9) << "the diver in the image";
-	EXPECT_GE(in_middle, 0.6) << "the diver's box centre in the central 40% of the image";
+	EXPECT_GE(in_middle, 0.68) << "the diver's box centre in the central 40% of the image (measured 0.75: both fins joined)";
 
 	// The robot went after the diver: it swam several metres, and ended nearer the diver than
 	// where it started following.

@@ -206,3 +206,46 @@ TEST(TrackerFactory, NamesAndUnknown)
 }
 
 } // namespace
+
+// A diver's two fins, kicking in antiphase: two ellipses of one colour above and below a point
+// that moves little, swapping sizes as the fins turn.  Joined, the blob's box spans both and its
+// centre stays between them; alone, it follows one fin up and down.
+TEST(BlobJoin, TwoFinsAreOneTargetWhoseMiddleDoesNotKick)
+{
+	Scene scene(11);
+	const cv::Point2f hip(160, 120);
+	auto fins = [&](int i) {
+		const double ph = 2 * M_PI * i / 10.0; // 1.5 Hz at 15 fps
+		const float up = float(50 + 20 * std::sin(ph)), down = up; // antiphase: apart, then together
+		cv::Mat f = scene.render(cv::Point2f(hip.x, hip.y - up), cv::Point2f(-1, -1), 1.0, 0);
+		// the second fin, smaller (edge-on) when the first is large
+		cv::ellipse(f, cv::Point(cv::Point2f(hip.x + 4, hip.y + down)), cv::Size(14, 10), 0, 0, 360, kTarget,
+			    cv::FILLED, cv::LINE_AA);
+		return f;
+	};
+	BlobParams alone, joined;
+	joined.join_scale = 10;
+	joined.area_adapt = 0.1;
+	BlobTracker a(alone), j(joined);
+	const cv::Mat f0 = fins(0);
+	const cv::Rect on(int(hip.x) - 8, int(hip.y) - 50 - 6, 16, 12); // the inside of the upper fin
+	std::string err;
+	ASSERT_TRUE(a.init(f0, on, err)) << err;
+	ASSERT_TRUE(j.init(f0, on, err)) << err;
+	double a_lo = 1e9, a_hi = -1e9, j_lo = 1e9, j_hi = -1e9;
+	for (int i = 1; i <= 30; ++i) {
+		const cv::Mat f = fins(i);
+		const TrackResult ra = a.track(f), rj = j.track(f);
+		ASSERT_TRUE(ra.found) << "frame " << i;
+		ASSERT_TRUE(rj.found) << "frame " << i << " confidence " << rj.confidence;
+		a_lo = std::min(a_lo, double(ra.centre.y)), a_hi = std::max(a_hi, double(ra.centre.y));
+		j_lo = std::min(j_lo, double(rj.centre.y)), j_hi = std::max(j_hi, double(rj.centre.y));
+		EXPECT_GT(rj.box.height, 60) << "frame " << i << ": the box spans both fins";
+		EXPECT_LE(j.part_box().height, 40) << "frame " << i << ": the part is one fin";
+		EXPECT_TRUE(rj.box.contains(cv::Point2f(j.part_box().x + 1, j.part_box().y + 1))) << "frame " << i;
+	}
+	std::printf("  centre y: alone %.0f..%.0f, joined %.0f..%.0f (hip %.0f)\n", a_lo, a_hi, j_lo, j_hi, hip.y);
+	EXPECT_GT(a_hi - a_lo, 30) << "one fin kicks up and down";
+	EXPECT_LT(j_hi - j_lo, 20) << "the pair's middle hardly moves";
+	EXPECT_NEAR((j_lo + j_hi) / 2, hip.y, 12);
+}
