@@ -4,6 +4,7 @@
 #include "sequence.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstddef>
@@ -202,6 +203,15 @@ bool sequence_load(const std::string &path, SequenceSpec &out, std::string &err)
 	}
 	s.path = path;
 	s.name = r.name[0] ? r.name : stem(path);
+	// The name is a folder under the render cache: one path component, nothing that climbs out.
+	bool plain = !s.name.empty() && s.name != "." && s.name != "..";
+	for (char ch : s.name)
+		plain = plain && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '.');
+	if (!plain) {
+		err = path + ": [sequence] name '" + s.name +
+		      "': expected letters, digits, '-', '_' or '.' (it names the render's folder)";
+		return false;
+	}
 	s.description = r.description;
 	s.seed = r.seed;
 	s.duration_s = r.duration_s;

@@ -57,19 +57,21 @@ void band_sums(const cv::Mat &bgr, int y, int c, int n, Acc *__restrict acc)
 
 // Each cell's c column sums -> its chromaticity (fixed point) in row Y of the padded planes.
 template <class Acc>
-void band_cells(const Acc *__restrict acc, int cols, int c, uint32_t dark, int32_t *r, int32_t *g,
+// 64-bit cell sums: a cell of side c sums to c * c * 765, past 32 bits from c = 2370 (a coarse
+// grid on a very large frame).
+void band_cells(const Acc *__restrict acc, int cols, int c, uint64_t dark, int32_t *r, int32_t *g,
                 int32_t *b)
 {
 	const int32_t third = int32_t(kBoostOne / 3);
 	for (int x = 0; x < cols; ++x) {
-		uint32_t sb = 0, sg = 0, sr = 0;
+		uint64_t sb = 0, sg = 0, sr = 0;
 		const Acc *p = acc + x * c * 3;
 		for (int j = 0; j < c; ++j, p += 3) {
 			sb += p[0];
 			sg += p[1];
 			sr += p[2];
 		}
-		const uint32_t sum = sb + sg + sr;
+		const uint64_t sum = sb + sg + sr;
 		if (sum == 0 || sum < dark) {
 			r[x] = g[x] = b[x] = third;
 		} else {
@@ -107,7 +109,7 @@ void boost_cell_image(const cv::Mat &bgr, int cells_across, int min_sum, CellIma
 	if (out.scratch.size() < words)
 		out.scratch.resize(words);
 	// Compared with the cell's total, so min_sum is the mean R+G+B of its pixels.
-	const uint32_t dark = uint32_t(std::max(0, min_sum)) * uint32_t(c * c);
+	const uint64_t dark = uint64_t(std::max(0, min_sum)) * uint64_t(c) * uint64_t(c);
 	for (int y = 0; y < rows; ++y) {
 		int32_t *pr = out.chroma[0].ptr<int32_t>(y + P) + P;
 		int32_t *pg = out.chroma[1].ptr<int32_t>(y + P) + P;
@@ -422,8 +424,10 @@ int boost_model_parse(const std::string &text, const std::string &name, BoostMod
 				w.sign = -1;
 			else
 				return fail("sign '" + tok[3] + "' must be + or -");
-			if (!parse_double(tok[4], w.alpha))
-				return fail("alpha '" + tok[4] + "' is not a number");
+			// The trainer's alphas are ln((1 - e) / e) with e >= min_error: positive and small.
+			// Larger ones would make the model's total infinite and every vote round to 0.
+			if (!parse_double(tok[4], w.alpha) || !(w.alpha > 0 && w.alpha <= 1000))
+				return fail("alpha '" + tok[4] + "' must be a number in (0, 1000]");
 			if (tok.size() != size_t(5 + w.type))
 				return fail("a type " + tok[1] + " tracker has " + tok[1] + " blocks, found " +
 					    std::to_string(tok.size() - 5));

@@ -270,7 +270,7 @@ bool EvalSource::next(cv::Mat &bgr, std::string &warning)
 		const std::string &f = m.files[m.next++];
 		cv::Mat img;
 		long w = 0, h = 0;
-		if (header_size(f, w, h) && w * h > kEvalMaxPixels) {
+		if (header_size(f, w, h) && (double)w * (double)h > (double)kEvalMaxPixels) {
 			warning = f + ": " + std::to_string(w) + "x" + std::to_string(h) + " is larger than " +
 				  std::to_string(kEvalMaxPixels) + " pixels, frame skipped";
 			return true;
@@ -617,11 +617,13 @@ int eval_score(const std::vector<EvalRow> &rows, const TruthSequence &truth,
 	s.accuracy_frac = accuracy_frac;
 	const double thr = accuracy_frac * s.width;
 	double iou_sum = 0, err_sum = 0, ms_sum = 0;
+	long timed = 0; // rows in which the tracker ran (init or track): what fps counts
 	long err_n = 0;
 	s.centre_error_px.assign(rows.size(), -1);
 	for (size_t i = 0; i < rows.size(); i++) {
 		const EvalRow &r = rows[i];
 		ms_sum += r.ms;
+		timed += r.ms > 0;
 		const TruthFrame *tf = truth.at(r.frame);
 		if (!tf)
 			continue;
@@ -652,7 +654,7 @@ int eval_score(const std::vector<EvalRow> &rows, const TruthSequence &truth,
 	s.mean_iou = s.visible ? iou_sum / s.visible : 0;
 	s.false_positive_rate = s.frames ? (double)s.false_positives / s.frames : 0;
 	s.mean_centre_error_px = err_n ? err_sum / err_n : -1;
-	s.fps = ms_sum > 0 ? rows.size() / (ms_sum / 1000) : 0;
+	s.fps = ms_sum > 0 ? timed / (ms_sum / 1000) : 0;
 	out = s;
 	return 0;
 }
@@ -939,6 +941,7 @@ int eval_report(const std::vector<EvalScore> &scores,
 		std::fprintf(f, "---|");
 	std::fprintf(f, "\n");
 	std::map<std::string, double> acc_sum, iou_sum, fps_sum;
+	std::map<std::string, size_t> runs;
 	for (const std::string &q : seqs) {
 		std::fprintf(f, "| %s |", q.c_str());
 		for (const std::string &t : trackers) {
@@ -952,13 +955,15 @@ int eval_report(const std::vector<EvalScore> &scores,
 			acc_sum[t] += s.accuracy;
 			iou_sum[t] += s.mean_iou;
 			fps_sum[t] += s.fps;
+			runs[t]++;
 		}
 		std::fprintf(f, "\n");
 	}
 	std::fprintf(f, "| **mean** |");
 	for (const std::string &t : trackers)
-		std::fprintf(f, " **%.2f** / %.2f / - / %.0f |", acc_sum[t] / std::max<size_t>(1, seqs.size()),
-			     iou_sum[t] / std::max<size_t>(1, seqs.size()), fps_sum[t] / std::max<size_t>(1, seqs.size()));
+		// Over the runs that exist: a run that failed is "-" in its row, not a zero here.
+		std::fprintf(f, " **%.2f** / %.2f / - / %.0f |", acc_sum[t] / std::max<size_t>(1, runs[t]),
+			     iou_sum[t] / std::max<size_t>(1, runs[t]), fps_sum[t] / std::max<size_t>(1, runs[t]));
 	std::fprintf(f, "\n\n");
 	if (!descriptions.empty()) {
 		std::fprintf(f, "Sequences:\n\n");

@@ -115,7 +115,10 @@ struct FusedDiverTracker::Impl {
 	void update(cv::Point2f z, double sd)
 	{
 		const Filter::MeasCov R = Filter::MeasCov::Identity() * sd * sd;
-		ukf.update([](const Filter::State &x) { return Filter::Meas(x); }, Filter::Meas(z.x, z.y), R);
+		// A failed update (-EDOM: a covariance no longer positive definite, from extreme
+		// inputs) would leave every later step failing: restart the filter on the measurement.
+		if (ukf.update([](const Filter::State &x) { return Filter::Meas(x); }, Filter::Meas(z.x, z.y), R) != 0)
+			reset_filter(z);
 	}
 
 	TrackResult result(bool found) const
@@ -137,7 +140,8 @@ struct FusedDiverTracker::Impl {
 		det.process(bgr); // -ERANGE (tiny frame) leaves no detections: the colour carries on
 		const double w = W();
 		const double q = p.process_frac * w * (1 + 0.2 * std::min(since_meas, 10)); // grows while coasting
-		ukf.predict([](const Filter::State &x) { return x; }, Filter::StateCov::Identity() * q * q);
+		if (ukf.predict([](const Filter::State &x) { return x; }, Filter::StateCov::Identity() * q * q) != 0)
+			reset_filter(cv::Point2f(float(ukf.mean()(0)), float(ukf.mean()(1))));
 		const cv::Point2f pred(float(ukf.mean()(0)), float(ukf.mean()(1)));
 		const double sd = std::sqrt(0.5 * ukf.cov().trace());
 		const cv::Rect2f pred_box = centred(box, pred);

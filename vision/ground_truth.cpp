@@ -18,7 +18,26 @@ bool parse_double(const std::string &s, double &out)
 	char *end = nullptr;
 	errno = 0;
 	out = std::strtod(s.c_str(), &end);
-	return end == s.c_str() + s.size() && errno != ERANGE;
+	return end == s.c_str() + s.size() && errno != ERANGE && std::isfinite(out);
+}
+
+// A box field of the boxes format: a finite number, or any spelling of NaN (strtod's: "nan",
+// "-nan", "NaN", "nan(1)", ...), which says the target is absent.
+bool parse_box_field(const std::string &s, double &out, bool &nan)
+{
+	if (s.empty())
+		return false;
+	char *end = nullptr;
+	errno = 0;
+	const double v = std::strtod(s.c_str(), &end);
+	if (end != s.c_str() + s.size() || errno == ERANGE)
+		return false;
+	if (std::isnan(v)) {
+		nan = true;
+		return true;
+	}
+	out = v;
+	return std::isfinite(v);
 }
 
 bool parse_u64(const std::string &s, uint64_t &out)
@@ -90,11 +109,12 @@ int parse_divebuddy(std::istream &in, const std::string &name, TruthSequence &ou
 						continue;
 					const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
 					double d = 0;
-					if (k == "width" && parse_double(v, d))
+					// Out-of-range values are left unknown (0): the frames say.
+					if (k == "width" && parse_double(v, d) && d >= 1 && d <= 100000)
 						out.width = (int)d;
-					else if (k == "height" && parse_double(v, d))
+					else if (k == "height" && parse_double(v, d) && d >= 1 && d <= 100000)
 						out.height = (int)d;
-					else if (k == "fps" && parse_double(v, d))
+					else if (k == "fps" && parse_double(v, d) && d > 0 && d <= 10000)
 						out.fps = d;
 				}
 			}
@@ -188,19 +208,19 @@ int parse_boxes(std::istream &in, const std::string &name, TruthSequence &out, s
 			}
 			first = 1;
 		} else {
+			if (next == 0) {
+				err = where(name, n) + "no frame number, and the one before was the largest there is";
+				return -EINVAL;
+			}
 			f.frame = next;
 		}
-		next = f.frame + 1;
-		double b[4];
+		next = f.frame + 1; // 0 after the largest number: refused above if a line follows
+		double b[4] = {0, 0, 0, 0};
 		bool nan = false;
 		for (int i = 0; i < 4; i++) {
 			const std::string &s = v[first + i];
-			if (s == "nan" || s == "NaN" || s == "NAN") {
-				nan = true;
-				continue;
-			}
-			if (!parse_double(s, b[i])) {
-				err = where(name, n) + "'" + s + "': expected a number (or NaN for no target)";
+			if (!parse_box_field(s, b[i], nan)) {
+				err = where(name, n) + "'" + s + "': expected a finite number (or NaN for no target)";
 				return -EINVAL;
 			}
 		}

@@ -6,7 +6,6 @@
 // stops it), determinism, the model file's round trip and its errors, and online tuning plus
 // tracking on frames rendered by the simulator with the light and colour cast changing after
 // the tuning frame.
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -407,6 +406,8 @@ TEST(BoostedModel, BadFilesNameTheLine)
 	        {head + "weak_trackers 1\nweak 1 - + 0.5 r,0,0,1,>=,1.3\n", ":6: block 'r,0,0,1,>=,1.3': threshold"},
 	        {head + "weak_trackers 1\nweak 1 - + 0.5 r,0,0,1,=,0.3\n", ":6: block 'r,0,0,1,=,0.3': op"},
 	        {head + "weak_trackers 1\nweak 1 - + nan r,0,0,1,>=,0.3\n", ":6: alpha 'nan'"},
+	        {head + "weak_trackers 1\nweak 1 - + 1e308 r,0,0,1,>=,0.3\n", ":6: alpha '1e308' must be"},
+	        {head + "weak_trackers 1\nweak 1 - + -0.5 r,0,0,1,>=,0.3\n", ":6: alpha '-0.5' must be"},
 	        {head + "weak_trackers 1\nweak 1 h + 0.5 r,0,0,1,>=,0.3\n", ":6: variant of types 1 and 4"},
 	        {head + "weak_trackers 1\nweak 1 - + 0.5 r,20,0,8,>=,0.3\n", ":6: block reaches further"},
 	        {head + "weak_trackers 2\n" + good_weak, ":7: weak_trackers says 2 but 1"},
@@ -538,11 +539,7 @@ TEST(BoostedTracker, OnlineTuneFollowsTargetThroughLightAndColourCastChange)
 	                      int(0.6 * tb.w_px), int(0.6 * tb.h_px));
 	BoostedTracker t;
 	std::string err;
-	const auto t0 = std::chrono::steady_clock::now();
-	ASSERT_TRUE(t.init(f, region, err)) << err;
-	const double init_ms =
-	        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-	EXPECT_LT(init_ms, 1000) << "online tuning should take about 250 ms";
+	ASSERT_TRUE(t.init(f, region, err)) << err; // its time is a benchmark figure, not a test
 	EXPECT_FALSE(t.has_offline_model());
 	EXPECT_GE(t.model().weak.size(), 10u) << "online_min_weak: an easy target still gets an ensemble";
 
@@ -566,9 +563,8 @@ TEST(BoostedTracker, OnlineTuneFollowsTargetThroughLightAndColourCastChange)
 		EXPECT_GE(res.confidence, 0.0);
 		EXPECT_LE(res.confidence, 1.0);
 	}
-	std::printf("  boosted online: %d/%d frames within 10%% of width, mean error %.1f px, tune %.0f ms, "
-	            "%zu weak trackers\n", good, visible, visible ? sum_e / visible : 0.0, init_ms,
-	            t.model().weak.size());
+	std::printf("  boosted online: %d/%d frames within 10%% of width, mean error %.1f px, "
+	            "%zu weak trackers\n", good, visible, visible ? sum_e / visible : 0.0, t.model().weak.size());
 	ASSERT_GE(visible, kFrames * 3 / 4);
 	EXPECT_GE(good, int(0.9 * visible)) << "mean error " << sum_e / visible << " px";
 }

@@ -91,7 +91,24 @@ TEST(GroundTruth, BadLinesAreRefusedWithFileAndLine)
 	EXPECT_NE(err.find("g.txt:1: diver="), std::string::npos) << err;
 	EXPECT_EQ(truth_parse("frame=0 diver=0,0,0,0,0,0,0,0,0,0,0,0,0\n", "g.txt", s, err), -EINVAL);
 	EXPECT_EQ(truth_parse("# only comments\n", "e.txt", s, err), -EINVAL);
+	// not finite: an infinite box is refused, every spelling of NaN is "absent"
+	EXPECT_EQ(truth_parse("inf,40,20,20\n", "i.txt", s, err), -EINVAL);
+	EXPECT_EQ(truth_parse("frame=1 diver=1,nan,0,5,5,0,0,0,0,0,0,0,0\n", "g.txt", s, err), -EINVAL);
+	EXPECT_EQ(truth_parse("frame=1 diver=1,0,0,inf,5,0,0,0,0,0,0,0,0\n", "g.txt", s, err), -EINVAL);
+	// frame numbers do not wrap to 0
+	EXPECT_EQ(truth_parse("18446744073709551615,40,40,20,20\n40,40,20,20\n", "w.txt", s, err), -EINVAL);
+	EXPECT_NE(err.find("w.txt:2:"), std::string::npos) << err;
 	EXPECT_EQ(s.format, "kept"); // nothing returned on error
+	TruthSequence n;
+	ASSERT_EQ(truth_parse("-nan,1,2,3\nnan(1),1,2,3\nNan,1,2,3\n", "n.txt", n, err), 0) << err;
+	for (const TruthFrame &f : n.frames)
+		EXPECT_FALSE(f.find("target")->visible);
+	// a camera line with nonsense leaves the size unknown rather than undefined
+	ASSERT_EQ(truth_parse("# camera name=x width=nan height=1e30 fps=-3\nframe=1 diver=0,0,0,0,0,0,0,0,0,0,0,0,0\n",
+			      "c.txt", n, err), 0) << err;
+	EXPECT_EQ(n.width, 0);
+	EXPECT_EQ(n.height, 0);
+	EXPECT_EQ(n.fps, 0);
 	EXPECT_EQ(truth_load("/nonexistent/truth.txt", s, err), -ENOENT);
 	EXPECT_NE(err.find("/nonexistent/truth.txt"), std::string::npos);
 }

@@ -43,7 +43,7 @@ const char kUsage[] =
 	"usage: divebuddy-eval COMMAND ...\n"
 	"  track  --tracker NAME --input VIDEO|DIR [--fps N]\n"
 	"         (--init x,y,w,h [--init-frame N] | --truth FILE [--object NAME])\n"
-	"         [--init-scale S] [--max-frames N] --csv OUT.csv\n"
+	"         [--init-scale S] [--max-frames N] [--model FILE (boosted)] --csv OUT.csv\n"
 	"         run a tracker over a video or a folder of images (natural order); one CSV row a frame\n"
 	"  score  --csv OUT.csv --truth FILE [--object NAME] [--width PX] [--json OUT.json]\n"
 	"         accuracy, mean IoU, false positives, lost frames, fps, as JSON on stdout\n"

@@ -27,6 +27,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "../boosted.h"
+#include "../eval.h"
 #include "../boosted_model.h"
 #include "../boosted_train.h"
 #include "../ground_truth.h"
@@ -85,38 +86,16 @@ public:
 	{
 		path_ = path;
 		if (is_dir(path)) {
-			DIR *d = opendir(path.c_str());
-			if (!d) {
-				err = path + ": cannot read the folder";
-				return false;
-			}
-			while (dirent *e = readdir(d)) {
-				std::string n = e->d_name;
-				std::string low = n;
-				for (auto &ch : low)
-					ch = char(std::tolower(static_cast<unsigned char>(ch)));
-				for (const char *ext : {".png", ".jpg", ".jpeg", ".bmp", ".ppm", ".pgm", ".tif", ".tiff"}) {
-					const size_t L = std::strlen(ext);
-					if (low.size() > L && low.compare(low.size() - L, L, ext) == 0) {
-						files_.push_back(path + "/" + n);
-						break;
-					}
-				}
-			}
-			closedir(d);
-			std::sort(files_.begin(), files_.end());
-			if (files_.empty()) {
-				err = path + ": no images in the folder";
-				return false;
-			}
-			return true;
+			// The same files in the same (natural) order as divebuddy-eval reads them, so
+			// the Nth image gets the Nth truth line in both tools.
+			return eval_list_images(path, files_, err) == 0;
 		}
 		std::ifstream probe(path);
 		if (!probe) {
 			err = path + ": cannot open the video";
 			return false;
 		}
-		if (!cap_.open(path, cv::CAP_FFMPEG) && !cap_.open(path)) {
+		if (!cap_.open(path, cv::CAP_FFMPEG)) { // as divebuddy-eval: no GStreamer noise on bad files
 			err = path + ": not a video OpenCV can read";
 			return false;
 		}
@@ -130,9 +109,16 @@ public:
 			if (size_t(index_) > files_.size())
 				return false;
 			if (want) {
-				out = cv::imread(files_[size_t(index_ - 1)], cv::IMREAD_COLOR);
+				// An image that does not decode is a frame without pixels (out empty): the
+				// numbering stays in step with the truth, and the caller skips it.
+				try {
+					out = cv::imread(files_[size_t(index_ - 1)], cv::IMREAD_COLOR);
+				} catch (const cv::Exception &) {
+					out.release();
+				}
 				if (out.empty())
-					return false;
+					std::fprintf(stderr, "divebuddy-train: %s: cannot decode the image, frame skipped\n",
+						     files_[size_t(index_ - 1)].c_str());
 			}
 			return true;
 		}
@@ -230,6 +216,8 @@ TestResult run_test(const Sequence &s, const BoostModel &model, const std::strin
 	cv::Mat f;
 	CellImage ci;
 	while (rd.next(true, f)) {
+		if (f.empty())
+			continue;
 		const TruthFrame *tf = s.truth.at(uint64_t(rd.index()));
 		cv::Rect2d box;
 		const bool vis = object_box(tf, obj, box);
@@ -385,7 +373,7 @@ int main(int argc, char **argv)
 			const bool want = (rd.index() + 1) % step == 0;
 			if (!rd.next(want, f))
 				break;
-			if (!want)
+			if (!want || f.empty())
 				continue;
 			const TruthFrame *tf = s.truth.at(uint64_t(rd.index()));
 			if (!tf)
