@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 //
-// Visual trackers for following a diver (thesis §2.1.1-2.1.2, §2.2.1.1, §5.2.1): one interface and
-// three colour-based backends.
+// Visual trackers for following a diver (thesis §2.1.1-2.1.2, §2.2.1.1, §5.2.1): one interface, the
+// three colour-based backends below, and, made by tracker_create() from their own headers:
+//   boosted         the spatio-chromatic tracker of chapter 5 (vision/boosted.h)
+//   fourier         the kicking-diver tracker of chapter 4 (vision/fourier_tracker.h)
+//   fourier-colour  the two fused in one UKF (vision/fused_tracker.h)
+//   csrt, kcf       OpenCV's, the baselines (vision/tracker_opencv.h)
 //
 //   blob       segmentation in normalised RGB (r = R/(R+G+B), g = G/(R+G+B)) between thresholds
 //              learned as mean +- k*sigma of the target region, the largest connected component
@@ -39,7 +43,7 @@ struct TrackResult {
 class Tracker {
 public:
 	virtual ~Tracker() = default;
-	// "blob", "histogram" or "meanshift"; a static string.
+	// The tracker_names() entry it is made by ("blob", "boosted", ...); a static string.
 	virtual const char *name() const = 0;
 	// Learn the target in region of bgr (CV_8UC3).  false with err when the frame is empty or of
 	// another type, the region is empty or not wholly inside the frame, or it holds too few usable
