@@ -19,35 +19,6 @@ namespace db::vision {
 
 namespace {
 
-bool frame_ok(const cv::Mat &bgr, std::string &err)
-{
-	if (bgr.empty()) {
-		err = "empty frame";
-		return false;
-	}
-	if (bgr.type() != CV_8UC3) {
-		err = "frame must be 8-bit BGR (CV_8UC3), got type " + std::to_string(bgr.type());
-		return false;
-	}
-	return true;
-}
-
-bool region_ok(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
-{
-	if (region.width <= 0 || region.height <= 0) {
-		err = "zero-size region";
-		return false;
-	}
-	if ((region & cv::Rect(0, 0, bgr.cols, bgr.rows)) != region) {
-		err = "region " + std::to_string(region.x) + "," + std::to_string(region.y) + " " +
-		      std::to_string(region.width) + "x" + std::to_string(region.height) +
-		      " is not inside the " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
-		      " frame";
-		return false;
-	}
-	return true;
-}
-
 // A weak tracker compiled for the fast path: each block is a byte offset into the level maps
 // (map, row and column folded into one number for the frame's grid) and a threshold.
 struct FastBlock {
@@ -306,7 +277,7 @@ int BoostedTracker::cell_px() const { return impl_->ci.cell_px; }
 bool BoostedTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
 {
 	Impl &I = *impl_;
-	if (!frame_ok(bgr, err) || !region_ok(bgr, region, err))
+	if (!tracker_frame_ok(bgr, err) || !tracker_region_ok(bgr, region, err))
 		return false;
 	if (!I.offline) {
 		const BoostedParams &p = I.p;
@@ -450,7 +421,7 @@ TrackResult BoostedTracker::track(const cv::Mat &bgr)
 	r.centre = I.last;
 	r.box = I.last_box;
 	std::string err;
-	if (!I.ready || I.fast.empty() || !frame_ok(bgr, err))
+	if (!I.ready || I.fast.empty() || !tracker_frame_ok(bgr, err))
 		return r;
 	const BoostedParams &p = I.p;
 	boost_cell_image(bgr, I.model.cells_across, I.model.min_sum, I.ci);

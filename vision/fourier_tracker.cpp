@@ -1061,10 +1061,8 @@ FourierTracker::~FourierTracker() = default;
 bool FourierTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
 {
 	Impl &m = *impl_;
-	if (bgr.empty() || bgr.type() != CV_8UC3) {
-		err = bgr.empty() ? "empty frame" : "frame must be 8-bit BGR (CV_8UC3), got type " + std::to_string(bgr.type());
+	if (!tracker_frame_ok(bgr, err))
 		return false;
-	}
 	const FourierParams &dp = m.det.params();
 	if (bgr.cols < 3 * dp.box_w_px || bgr.rows < 3 * dp.box_h_px) {
 		err = "frame " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +

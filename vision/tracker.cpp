@@ -16,9 +16,7 @@
 
 namespace db::vision {
 
-namespace {
-
-bool check_frame(const cv::Mat &bgr, std::string &err)
+bool tracker_frame_ok(const cv::Mat &bgr, std::string &err)
 {
 	if (bgr.empty()) {
 		err = "empty frame";
@@ -31,7 +29,7 @@ bool check_frame(const cv::Mat &bgr, std::string &err)
 	return true;
 }
 
-bool check_region(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
+bool tracker_region_ok(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
 {
 	if (region.width <= 0 || region.height <= 0) {
 		err = "zero-size region";
@@ -46,6 +44,8 @@ bool check_region(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
 	}
 	return true;
 }
+
+namespace {
 
 cv::Point2f rect_centre(const cv::Rect2f &r) { return {r.x + r.width / 2, r.y + r.height / 2}; }
 
@@ -75,7 +75,7 @@ void hs_hist(const cv::Mat &hsv, const cv::Mat &mask, const HsHistParams &p, cv:
 bool learn_hs(const cv::Mat &bgr, const cv::Rect &region, const HsHistParams &p, cv::Mat &hist,
               std::string &err)
 {
-	if (!check_frame(bgr, err) || !check_region(bgr, region, err))
+	if (!tracker_frame_ok(bgr, err) || !tracker_region_ok(bgr, region, err))
 		return false;
 	cv::Mat hsv, mask;
 	hsv_and_mask(bgr(region), p, hsv, mask);
@@ -198,7 +198,7 @@ BlobTracker::~BlobTracker() = default;
 
 bool BlobTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::string &err)
 {
-	if (!check_frame(bgr, err) || !check_region(bgr, region, err))
+	if (!tracker_frame_ok(bgr, err) || !tracker_region_ok(bgr, region, err))
 		return false;
 	Impl n;
 	n.p = impl_->p;
@@ -243,7 +243,7 @@ TrackResult BlobTracker::track(const cv::Mat &bgr)
 	r.centre = m.last;
 	r.box = m.last_box;
 	std::string err;
-	if (!m.ready || !check_frame(bgr, err))
+	if (!m.ready || !tracker_frame_ok(bgr, err))
 		return r;
 	m.normalise(bgr);
 	m.segment();
@@ -332,7 +332,7 @@ TrackResult HistogramTracker::track(const cv::Mat &bgr)
 	r.centre = m.last;
 	r.box = cv::Rect2f(window_at(m.last, m.win));
 	std::string err;
-	if (!m.ready || !check_frame(bgr, err))
+	if (!m.ready || !tracker_frame_ok(bgr, err))
 		return r;
 	hsv_and_mask(bgr, m.p.hist, m.hsv, m.mask);
 
@@ -477,7 +477,7 @@ TrackResult MeanShiftTracker::track(const cv::Mat &bgr)
 	r.centre = rect_centre(cv::Rect2f(m.window));
 	r.box = cv::Rect2f(m.window);
 	std::string err;
-	if (!m.ready || !check_frame(bgr, err) || bgr.cols < m.window.width || bgr.rows < m.window.height)
+	if (!m.ready || !tracker_frame_ok(bgr, err) || bgr.cols < m.window.width || bgr.rows < m.window.height)
 		return r;
 	m.back_project(bgr);
 	const cv::Rect frame(0, 0, bgr.cols, bgr.rows);

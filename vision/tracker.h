@@ -54,6 +54,11 @@ public:
 	virtual TrackResult track(const cv::Mat &bgr) = 0;
 };
 
+// For backends: the checks every init() and track() makes.  false with err ("empty frame", "frame
+// must be 8-bit BGR (CV_8UC3) ...", "zero-size region", "region ... is not inside the WxH frame").
+bool tracker_frame_ok(const cv::Mat &bgr, std::string &err);
+bool tracker_region_ok(const cv::Mat &bgr, const cv::Rect &region, std::string &err);
+
 // ---- colour blob ---------------------------------------------------------------------------------
 
 struct BlobParams {

@@ -20,18 +20,11 @@ struct Adapter {
 	bool init(cv::Ptr<cv::Tracker> fresh, const cv::Mat &bgr, const cv::Rect &region,
 		  std::string &err)
 	{
-		if (bgr.empty() || bgr.type() != CV_8UC3) {
-			err = bgr.empty() ? "empty frame" : "frame must be 8-bit BGR (CV_8UC3)";
+		if (!tracker_frame_ok(bgr, err) || !tracker_region_ok(bgr, region, err))
 			return false;
-		}
 		if (region.width < p.min_side_px || region.height < p.min_side_px) {
 			err = "region " + std::to_string(region.width) + "x" + std::to_string(region.height) +
 			      " is smaller than " + std::to_string(p.min_side_px) + " px a side";
-			return false;
-		}
-		if ((region & cv::Rect(0, 0, bgr.cols, bgr.rows)) != region) {
-			err = "region is not inside the " + std::to_string(bgr.cols) + "x" +
-			      std::to_string(bgr.rows) + " frame";
 			return false;
 		}
 		try {
