@@ -60,6 +60,8 @@ namespace {
 struct FileCfg {
 	char tracker[32];
 	char size_from_box[8];
+	char tune_target[8];
+	char size_measure[8];
 	double scale, tune_region_frac, tune_max_jump_frac, tune_min_area_frac, tune_max_bg_share;
 	int tune_frames, tune_min_sat, tune_min_val, relearn_frames;
 	double relearn_min_confidence;
@@ -90,6 +92,8 @@ struct KeyDef {
 const KeyDef kKeys[] = {
     {"tracker", "name", DB_CONFIG_STRING, F(tracker), sizeof(FileCfg::tracker), 0, 0, "the tracker: blob, histogram, meanshift or a registered one"},
     {"tracker", "size_from_box", DB_CONFIG_STRING, F(size_from_box), sizeof(FileCfg::size_from_box), 0, 0, "auto (blob only), yes or no: the box's size gives the range"},
+    {"tracker", "tune_target", DB_CONFIG_STRING, F(tune_target), sizeof(FileCfg::tune_target), 0, 0, "what TUNETRACKER learns: auto (body for whole-object trackers), patch or body"},
+    {"tracker", "size_measure", DB_CONFIG_STRING, F(size_measure), sizeof(FileCfg::size_measure), 0, 0, "the size the servo keeps: auto (height for whole-object trackers), area or height"},
     {"tracker", "scale", DB_CONFIG_DOUBLE, F(scale), 0, 0.05, 1, "frames downscaled by this before tracking, (0, 1]"},
     {"tracker", "tune_region_frac", DB_CONFIG_DOUBLE, F(tune_region_frac), 0, 0.1, 1, "TUNETRACKER's central region, fraction of the frame"},
     {"tracker", "tune_frames", DB_CONFIG_INT, F(tune_frames), 0, 1, 1000, "frames tracked in a row after learning = tuned"},
@@ -114,7 +118,7 @@ const KeyDef kKeys[] = {
     {"depth", "tau_s", DB_CONFIG_DOUBLE, S(y_tau_s), 0, 0, 10, "low-pass of the y offset, s"},
     PID("range", range, "surge per relative size error"),
     {"range", "tau_s", DB_CONFIG_DOUBLE, S(size_tau_s), 0, 0, 10, "low-pass of the size, s"},
-    {"range", "desired_size", DB_CONFIG_DOUBLE, S(desired_size), 0, 0.001, 2, "the size to keep: sqrt(box area) / image height"},
+    {"range", "desired_size", DB_CONFIG_DOUBLE, S(desired_size), 0, 0.001, 2, "the size to keep: sqrt(box area) or box height ([tracker] size_measure) / image height"},
     {"range", "min_surge", DB_CONFIG_DOUBLE, S(min_surge), 0, -1, 1, "lowest surge (< 0 backs off a target too near)"},
     {"range", "cruise_surge", DB_CONFIG_DOUBLE, S(cruise_surge), 0, 0, 1, "surge when the tracker gives no size"},
     {"range", "turn_cut", DB_CONFIG_DOUBLE, S(turn_cut), 0, 0, 10, "surge x (1 - |x offset| / this); 0: off"},
@@ -168,6 +172,8 @@ bool follow_config_load(const std::string &path, FollowParams &p, std::string &e
 	FileCfg d{};
 	std::snprintf(d.tracker, sizeof d.tracker, "%s", p.tracker.c_str());
 	std::snprintf(d.size_from_box, sizeof d.size_from_box, "%s", "auto");
+	std::snprintf(d.tune_target, sizeof d.tune_target, "%s", p.tune_target < 0 ? "auto" : p.tune_target ? "body" : "patch");
+	std::snprintf(d.size_measure, sizeof d.size_measure, "%s", p.size_measure < 0 ? "auto" : p.size_measure ? "height" : "area");
 	d.scale = p.scale;
 	d.tune_region_frac = p.tune_region_frac;
 	d.tune_max_jump_frac = p.tune_max_jump_frac;
@@ -207,6 +213,15 @@ bool follow_config_load(const std::string &path, FollowParams &p, std::string &e
 		q.size_from_box = 0;
 	else
 		return err = path + ":" + std::to_string(lines[1]) + ": [tracker] size_from_box: '" + sb + "' is not auto, yes or no", false;
+	const std::string tt = c.tune_target, sm = c.size_measure;
+	if (tt == "auto" || tt == "patch" || tt == "body")
+		q.tune_target = tt == "auto" ? -1 : tt == "body";
+	else
+		return err = path + ":" + std::to_string(lines[2]) + ": [tracker] tune_target: '" + tt + "' is not auto, patch or body", false;
+	if (sm == "auto" || sm == "area" || sm == "height")
+		q.size_measure = sm == "auto" ? -1 : sm == "height";
+	else
+		return err = path + ":" + std::to_string(lines[3]) + ": [tracker] size_measure: '" + sm + "' is not auto, area or height", false;
 	q.scale = c.scale;
 	q.tune_region_frac = c.tune_region_frac;
 	q.tune_max_jump_frac = c.tune_max_jump_frac;
@@ -238,7 +253,10 @@ constexpr double kRelearnMaxGrowth = 2;  // tunable: a relearned model's box at 
 constexpr double kRelearnMaxMove = 0.05; // tunable: ... and its centre this close (x width)
 } // namespace
 
-bool follow_pick_target(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why)
+namespace {
+
+// The rare-hue patch: its component's box (patch) and the inside to learn (region), full frame.
+bool pick_patch(const cv::Mat &bgr, const FollowParams &p, cv::Rect &patch, cv::Rect &region, std::string &why)
 {
 	if (bgr.empty() || bgr.type() != CV_8UC3) {
 		why = "no usable frame";
@@ -303,8 +321,100 @@ bool follow_pick_target(const cv::Mat &bgr, const FollowParams &p, cv::Rect &reg
 	const int rw = std::max(2, bw / 2), rh = std::max(2, bh / 2);
 	region = cv::Rect(centre.x + int(std::lround(cx - rw / 2.0)), centre.y + int(std::lround(cy - rh / 2.0)), rw, rh) &
 		 cv::Rect(0, 0, W, H);
+	patch = cv::Rect(centre.x + stats.at<int>(best, cv::CC_STAT_LEFT), centre.y + stats.at<int>(best, cv::CC_STAT_TOP), bw, bh);
 	if (region.area() < 4) {
 		why = "the colour patch is too thin to learn";
+		return false;
+	}
+	return true;
+}
+
+} // namespace
+
+bool follow_pick_target(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why)
+{
+	cv::Rect patch;
+	return pick_patch(bgr, p, patch, region, why);
+}
+
+bool follow_tracker_whole(const std::string &name)
+{
+	static const char *const kWhole[] = {"boosted", "fourier", "fourier-colour", "csrt", "kcf"};
+	for (const char *n : kWhole)
+		if (name == n)
+			return true;
+	return false;
+}
+
+namespace {
+constexpr double kBodyK = 3.5;        // tunable: a body pixel differs from its row's water by this x the water's s.d. ...
+constexpr double kBodyMinDiff = 18;   // tunable: ... and by at least this (0..255, any channel)
+constexpr double kBodyJoinFrac = 0.02; // tunable: closing that joins suit, fins and skin, x frame width
+constexpr double kBodyWindow = 1.5;     // tunable: the body is looked for within this x the patch's larger side of it
+constexpr double kBodyMaxWinFrac = 0.8; // tunable: a body filling more of that window is the water, not told apart
+} // namespace
+
+bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why, cv::Rect *body)
+{
+	cv::Rect patch, inner;
+	if (!pick_patch(bgr, p, patch, inner, why))
+		return false;
+	const int W = bgr.cols, H = bgr.rows;
+	// A window about the patch (the diver round the fins), its water modelled row by row from the
+	// window's left and right edges: local, because the water and the pool floor change colour
+	// across the view with range (a frame-wide model took the near floor for the diver).
+	const int g = int(std::lround(kBodyWindow * std::max(patch.width, patch.height)));
+	const cv::Rect win = cv::Rect(patch.x - g, patch.y - g, patch.width + 2 * g, patch.height + 2 * g) & cv::Rect(0, 0, W, H);
+	const int side = std::max(2, win.width / 10);
+	cv::Mat fg(H, W, CV_8U, cv::Scalar(0));
+	for (int y = win.y; y < win.y + win.height; y++) {
+		const cv::Vec3b *row = bgr.ptr<cv::Vec3b>(y);
+		double sum[3] = {}, sq[3] = {};
+		int n = 0;
+		for (int x = win.x; x < win.x + win.width; x++) {
+			if (x >= win.x + side && x < win.x + win.width - side)
+				continue;
+			for (int c = 0; c < 3; c++)
+				sum[c] += row[x][c], sq[c] += double(row[x][c]) * row[x][c];
+			n++;
+		}
+		double mean[3], lim[3];
+		for (int c = 0; c < 3; c++) {
+			mean[c] = sum[c] / n;
+			const double sd = std::sqrt(std::max(0.0, sq[c] / n - mean[c] * mean[c]));
+			lim[c] = std::max(kBodyMinDiff, kBodyK * sd);
+		}
+		uint8_t *f = fg.ptr<uint8_t>(y);
+		for (int x = win.x + side; x < win.x + win.width - side; x++)
+			for (int c = 0; c < 3; c++)
+				if (std::fabs(row[x][c] - mean[c]) > lim[c]) {
+					f[x] = 255;
+					break;
+				}
+	}
+	fg(patch & cv::Rect(0, 0, W, H)).setTo(255); // the patch is the diver's, whatever its contrast
+	const int k = std::max(3, int(std::lround(kBodyJoinFrac * W)) | 1);
+	cv::morphologyEx(fg, fg, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k}));
+	cv::Mat labels, stats, centroids;
+	cv::connectedComponentsWithStats(fg, labels, stats, centroids, 8, CV_32S);
+	const cv::Point pc(patch.x + patch.width / 2, patch.y + patch.height / 2);
+	const int id = labels.at<int>(std::clamp(pc.y, 0, H - 1), std::clamp(pc.x, 0, W - 1));
+	if (id <= 0) {
+		why = "the diver's body could not be told from the water";
+		return false;
+	}
+	const cv::Rect b(stats.at<int>(id, cv::CC_STAT_LEFT), stats.at<int>(id, cv::CC_STAT_TOP), stats.at<int>(id, cv::CC_STAT_WIDTH),
+			 stats.at<int>(id, cv::CC_STAT_HEIGHT));
+	if (b.area() > kTuneMaxBoxFrac * W * H || b.area() > kBodyMaxWinFrac * win.area()) {
+		why = strfmt("what stands out round the colour patch is the background (%dx%d at %d,%d)", b.width, b.height, b.x, b.y);
+		return false;
+	}
+	region = cv::Rect(b.x + b.width / 4, b.y + b.height / 4, std::max(2, b.width / 2), std::max(2, b.height / 2)) &
+		 cv::Rect(0, 0, W, H);
+	if (body)
+		*body = b;
+	if (region.area() < 4) {
+		why = "the diver's body is too small to learn";
 		return false;
 	}
 	return true;
@@ -328,6 +438,9 @@ struct FollowTracker::Impl {
 	std::vector<std::string> reports;
 
 	Impl(const FollowParams &fp, std::unique_ptr<Tracker> t) : p(fp), tr(std::move(t)), servo(fp.servo) {}
+
+	bool whole() const { return tr && follow_tracker_whole(tr->name()); }
+	bool whole_target() const { return p.tune_target < 0 ? whole() : p.tune_target > 0; }
 
 	// The tracker's result in full-frame pixels.
 	TrackResult full(const TrackResult &r) const
@@ -370,7 +483,8 @@ struct FollowTracker::Impl {
 		if (!learned) {
 			cv::Rect region;
 			std::string why;
-			if (!follow_pick_target(img, p, region, why) || !tr->init(img, region, why)) {
+			const bool picked = whole_target() ? follow_pick_body(img, p, region, why) : follow_pick_target(img, p, region, why);
+			if (!picked || !tr->init(img, region, why)) {
 				tune_why = why;
 				return;
 			}
@@ -447,7 +561,7 @@ void FollowTracker::on_frame(const cv::Mat &bgr, double t_s)
 	const TrackResult r = m.tr->track(*img);
 	m.last = m.full(r);
 	m.visible = r.found;
-	if (m.p.relearn_frames > 0 && r.found && r.confidence >= m.p.relearn_min_confidence &&
+	if (m.p.relearn_frames > 0 && !m.whole() && r.found && r.confidence >= m.p.relearn_min_confidence &&
 	    ++m.since_learn >= m.p.relearn_frames) {
 		m.since_learn = 0;
 		m.relearn(*img, r);
@@ -457,8 +571,12 @@ void FollowTracker::on_frame(const cv::Mat &bgr, double t_s)
 		sm.found = r.found;
 		sm.x_px = m.last.centre.x;
 		sm.y_px = m.last.centre.y;
-		const bool sized = m.p.size_from_box < 0 ? std::strcmp(m.tr->name(), "blob") == 0 : m.p.size_from_box > 0;
-		sm.size_px = sized ? std::sqrt(double(m.last.box.width) * m.last.box.height) : 0;
+		const char *nm = m.tr->name();
+		const bool sized = m.p.size_from_box < 0 ? !std::strcmp(nm, "blob") || !std::strcmp(nm, "boosted") ||
+								   !std::strcmp(nm, "fourier-colour")
+							 : m.p.size_from_box > 0;
+		const bool by_height = m.p.size_measure < 0 ? m.whole() : m.p.size_measure > 0;
+		sm.size_px = !sized ? 0 : by_height ? double(m.last.box.height) : std::sqrt(double(m.last.box.width) * m.last.box.height);
 		sm.width = bgr.cols;
 		sm.height = bgr.rows;
 		m.servo.measure(sm, t_s);
@@ -475,6 +593,7 @@ bool FollowTracker::tune(double t_s, std::string &why)
 	}
 	m.tuning = true;
 	m.is_tuned = m.learned = m.visible = false;
+
 	m.stable = 0;
 	m.tune_why = "no frame yet";
 	if (m.following) {

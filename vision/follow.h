@@ -17,7 +17,8 @@
 // diver's fins against the water); the
 // tracker learns the inside of that patch and must then track it for tune_frames frames in a row,
 // each centre within tune_max_jump_frac of the width of the last, or the learning starts over on
-// the next frame.  tuned() says when it held; it stays tuned (also between programs) until the
+// the next frame (a whole-object tracker, follow_tracker_whole(), learns the middle half of the
+// diver's body round that patch instead: follow_pick_body()).  tuned() says when it held; it stays tuned (also between programs) until the
 // next tune().  The executive gives up after its tune_timeout_s.
 #ifndef DB_VISION_FOLLOW_H
 #define DB_VISION_FOLLOW_H
@@ -35,12 +36,22 @@
 namespace db::vision {
 
 struct FollowParams {
-	// The tracker by name: "blob" (default), "histogram", "meanshift", or any name registered
+	// The tracker by name: "blob" (default), "histogram", "meanshift", tracker_create()'s others
+	// ("boosted", "fourier-colour", ...: docs/servo.md has them measured), or any name registered
 	// with follow_tracker_factory.  Default blob: the thesis's colour blob tracker, and the one of
 	// the three whose box is the target's own (its size gives the range); histogram and
 	// mean-shift report their fixed search window, so the servo swims at cruise_surge with them.
 	std::string tracker = "blob";
-	int size_from_box = -1;         // the tracker's box measures the target: 1 yes, 0 no, -1 auto (blob only)
+	int size_from_box = -1;         // the tracker's box measures the target: 1 yes, 0 no, -1 auto (blob, boosted, fourier-colour)
+	// What TUNETRACKER learns (follow_tracker_whole()): 0 a patch, the inside of the rare-hue patch
+	// (the fins: a colour tracker wants pixels of one colour); 1 the body, the middle half of the
+	// box of what stands out from the water around that patch (a whole-object tracker learns the
+	// diver's appearance, and centres the diver); -1 auto: body for whole-object trackers.
+	int tune_target = -1;
+	// The size the servo keeps: 0 sqrt(box area), 1 the box height, -1 auto: height for
+	// whole-object trackers (a diver's box is 2-3x wider side-on than from behind; its height
+	// changes little with the heading), area for the others.
+	int size_measure = -1;
 	double scale = 0.5;             // tunable: frames downscaled by this before tracking (cost), (0, 1]
 	double tune_region_frac = 0.5;  // tunable: TUNETRACKER searches the central region this fraction of the frame
 	int tune_frames = 8;            // tunable: tracked this many frames in a row after learning = tuned
@@ -51,7 +62,9 @@ struct FollowParams {
 	int tune_min_val = 40;          // tunable: nor darker ones
 	// The water takes red first, so a target's colour shifts as its range and depth change: the
 	// model is learned again on the inside of the tracked box every relearn_frames frames while the
-	// tracker is sure of it (and kept when that learning fails).  0: never.
+	// tracker is sure of it (and kept when that learning fails).  0: never.  Whole-object trackers
+	// learn once (follow_tracker_whole()): their init() trains a model (100-300 ms for boosted)
+	// and restarts the Fourier kick history, so they are never relearned.
 	int relearn_frames = 15;        // tunable
 	double relearn_min_confidence = 0.3; // tunable
 	// The blob tracker as made for following ([blob] in config/servo.ini): a wider colour band and
@@ -77,6 +90,12 @@ struct FollowParams {
 using TrackerMaker = std::function<std::unique_ptr<Tracker>()>;
 void follow_tracker_register(const std::string &name, TrackerMaker make);
 std::unique_ptr<Tracker> follow_tracker_make(const std::string &name, const FollowParams &p, std::string &err);
+
+// Whole-object trackers, by name (the tracker's name()): boosted, fourier, fourier-colour, csrt,
+// kcf learn the target's appearance from a box on it and track the whole of it; blob, histogram
+// and meanshift (and unknown names) track a colour learned from a patch.  TUNETRACKER's region
+// (tune_target), the size (size_measure) and relearning follow this.
+bool follow_tracker_whole(const std::string &name);
 
 // Load config/servo.ini ([tracker], [yaw], [depth], [range], [lost]; docs/servo.md) over the
 // defaults in p.  false with err "path:line: [section] key: what is wrong" on a bad file; a file
@@ -121,6 +140,13 @@ private:
 // TUNETRACKER's choice of what to learn in bgr: the inside of the largest patch of a colour rare
 // outside the central region (FollowParams' tune_*).  false with why when there is none.
 bool follow_pick_target(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why);
+// TUNETRACKER's choice for a whole-object tracker: that patch found first (it says which thing in
+// the centre is the diver), then the pixels that stand out from the water beside them row by row
+// (the suit, the fins, the skin), joined, and the component holding the patch; region = the
+// middle half of its box (as divebuddy-eval initialises these trackers from truth).  body, when
+// given, gets the whole box.  false with why when there is no patch or the body is the background.
+bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why,
+		      cv::Rect *body = nullptr);
 
 } // namespace db::vision
 

@@ -51,7 +51,7 @@ struct ServoParams {
 	double min_surge = 0;         // tunable: lowest surge (0: a target too near gives no backing off)
 	double cruise_surge = 0.3;    // tunable: surge when the tracker gives no size (centred target)
 	double turn_cut = 0.8;        // tunable: surge scaled by 1 - |x offset| / turn_cut (turn first)
-	double desired_size = 0.22;   // tunable: the target's size (sqrt of box area / image height) to keep
+	double desired_size = 0.22;   // tunable: the target's size (sqrt of box area, or the box height: FollowParams::size_measure, / image height) to keep
 	double x_tau_s = 0.15;        // tunable: low-pass of the x offset, s
 	double y_tau_s = 0.6;         // tunable: of the y offset (the kick moves the fins up and down)
 	double size_tau_s = 0.8;      // tunable: of the size

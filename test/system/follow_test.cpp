@@ -104,7 +104,7 @@ TEST(Follow, TheRobotLearnsTheFinsAndFollowsTheDiverInView)
 					"--quiet", "--run-dir", dir.path, "--record"});
 	ASSERT_EQ(r.status, 0) << r.out << r.err;
 	EXPECT_NE(r.out.find("dialog: run: TUNETRACKER FOLLOW_DIVER 9 EXECUTE"), std::string::npos) << r.out;
-	const double tuned = stamp_of(r.out, "exec: TUNETRACKER: tuned (blob)");
+	const double tuned = stamp_of(r.out, "exec: TUNETRACKER: tuned (");
 	const double t0 = stamp_of(r.out, "exec: 2/2 FOLLOW_DIVER 27s");
 	const double t1 = stamp_of(r.out, "exec: done 2/2");
 	ASSERT_FALSE(std::isnan(tuned)) << "TUNETRACKER learned nothing:\n" << r.out;

@@ -106,6 +106,50 @@ TEST(FollowTracker, TunesOnTheFinsInTheCentreAndTracksThem)
 	EXPECT_TRUE(f->target_visible());
 }
 
+TEST(FollowTracker, AWholeDiverTrackerLearnsTheBodyAndCentresIt)
+{
+	EXPECT_TRUE(follow_tracker_whole("fourier-colour"));
+	EXPECT_TRUE(follow_tracker_whole("boosted"));
+	EXPECT_FALSE(follow_tracker_whole("blob"));
+	EXPECT_FALSE(follow_tracker_whole("meanshift"));
+	Rig rig(diver_away(4.0, 0, -2.0));
+	FollowParams p;
+	// The body pick on a frame: the region lies on the diver and is not the fin patch alone.
+	const cv::Mat &img = rig.frame(0.5);
+	cv::Rect region, body, fins;
+	std::string why;
+	ASSERT_TRUE(follow_pick_body(img, p, region, why, &body)) << why;
+	ASSERT_TRUE(follow_pick_target(img, p, fins, why)) << why;
+	const BoxTruth &d = rig.truth.diver;
+	const cv::Rect truth(int(d.x_px), int(d.y_px), int(d.w_px), int(d.h_px));
+	std::printf("  body pick: truth %dx%d at %d,%d; body %dx%d at %d,%d; region %dx%d; fin patch region %dx%d\n", truth.width,
+		    truth.height, truth.x, truth.y, body.width, body.height, body.x, body.y, region.width, region.height, fins.width,
+		    fins.height);
+	EXPECT_GE((region & truth).area(), 0.8 * region.area()) << "the region learned lies on the diver";
+	EXPECT_GT(region.area(), 2 * fins.area()) << "more of the diver than the fin patch";
+	EXPECT_GE((body & truth).area(), 0.5 * truth.area()) << "the body box covers most of the diver";
+
+	p.tracker = "fourier-colour";
+	p.size_from_box = 1;
+	std::string err;
+	auto f = FollowTracker::create(p, err);
+	ASSERT_NE(f, nullptr) << err;
+	ASSERT_TRUE(f->tune(0, why)) << why;
+	int frames = 0;
+	for (; frames < 30 && !f->tuned(); frames++)
+		f->on_frame(rig.frame(frames / 15.0), frames / 15.0);
+	ASSERT_TRUE(f->tuned()) << "not tuned in 2 s of frames";
+	int inside = 0, n = 0;
+	for (double t = 2; t < 5; t += 1.0 / 15, n++) {
+		f->on_frame(rig.frame(t), t);
+		const TrackResult &r = f->last();
+		inside += r.found && r.centre.x >= d.x_px && r.centre.x <= d.x_px + d.w_px && r.centre.y >= d.y_px &&
+			  r.centre.y <= d.y_px + d.h_px;
+	}
+	// Measured 36 of 45 (the colour box's centroid sits toward the suit, below the box's middle).
+	EXPECT_GE(inside, 0.7 * n) << inside << " of " << n << " frames on the diver";
+}
+
 TEST(FollowTracker, FollowingADiverToTheRightTurnsRight)
 {
 	Rig rig(diver_away(4.5, -1.0, -2.0)); // y is left: -1 m is to the right
@@ -216,6 +260,8 @@ TEST(FollowConfig, TheShippedFileLoadsAsTheDefaults)
 	ASSERT_TRUE(follow_config_load("config/servo.ini", p, err)) << err;
 	EXPECT_EQ(p.tracker, d.tracker);
 	EXPECT_EQ(p.size_from_box, -1);
+	EXPECT_EQ(p.tune_target, d.tune_target);
+	EXPECT_EQ(p.size_measure, d.size_measure);
 	EXPECT_DOUBLE_EQ(p.scale, d.scale);
 	EXPECT_EQ(p.tune_frames, d.tune_frames);
 	EXPECT_EQ(p.relearn_frames, d.relearn_frames);
@@ -256,6 +302,13 @@ TEST(FollowConfig, KeysAreTakenAndBadFilesNamedWithTheirLine)
 	EXPECT_NE(err.find("kq"), std::string::npos) << err;
 	EXPECT_FALSE(follow_config_load(write("range.ini", "[range]\nout_max = 50\n"), q, err));
 	EXPECT_NE(err.find(":2"), std::string::npos) << err;
+	EXPECT_FALSE(follow_config_load(write("tt.ini", "[tracker]\ntune_target = fins\n"), q, err));
+	EXPECT_NE(err.find(":2: [tracker] tune_target"), std::string::npos) << err;
+	EXPECT_FALSE(follow_config_load(write("sm.ini", "[tracker]\nsize_measure = width\n"), q, err));
+	EXPECT_NE(err.find(":2: [tracker] size_measure"), std::string::npos) << err;
+	ASSERT_TRUE(follow_config_load(write("tt2.ini", "[tracker]\ntune_target = body\nsize_measure = height\n"), p, err)) << err;
+	EXPECT_EQ(p.tune_target, 1);
+	EXPECT_EQ(p.size_measure, 1);
 	EXPECT_FALSE(follow_config_load(write("sfb.ini", "[tracker]\nsize_from_box = maybe\n"), q, err));
 	EXPECT_NE(err.find(":2: [tracker] size_from_box"), std::string::npos) << err;
 	EXPECT_FALSE(follow_config_load(write("lost.ini", "[lost]\nhold_s = 4\nsearch_s = 4\ngive_up_s = 5\n"), q, err));
