@@ -152,11 +152,17 @@ void Servo::measure(const ServoMeasurement &m, double t_s)
 	o.state = ServoState::Tracking;
 	o.yaw_rate = yaw_.update(p_.yaw, fx_, fx_, pid_dt, -p_.yaw.out_max, p_.yaw.out_max);
 	o.depth_rate_m_s = depth_.update(p_.depth, fy_, fy_, pid_dt, -p_.depth.out_max, p_.depth.out_max);
-	// Turn first: a target off to the side gets less surge, none at turn_cut.
-	const double cut = p_.turn_cut > 0 ? std::clamp(1 - std::fabs(fx_) / p_.turn_cut, 0.0, 1.0) : 1.0;
+	// Turn first: a target off to the side gets less surge, none at turn_cut; turn_cut_power > 1
+	// keeps more of it while the target is only a little off-centre (the diver's own turns).
+	const double off = p_.turn_cut > 0 ? std::min(1.0, std::fabs(fx_) / p_.turn_cut) : 0.0;
+	const double cut = std::clamp(1 - std::pow(off, std::max(p_.turn_cut_power, 1e-3)), 0.0, 1.0);
 	if (sized && p_.desired_size > 0) {
 		const double er = (p_.desired_size - fs_) / p_.desired_size;
-		o.surge = cut * range_.update(p_.range, er, -fs_ / p_.desired_size, pid_dt, p_.min_surge, p_.range.out_max);
+		double u = range_.update(p_.range, er, -fs_ / p_.desired_size, pid_dt, p_.min_surge, p_.range.out_max);
+		// Feed-forward: a target smaller than desired (past the dead band) gets at least far_surge.
+		if (p_.far_surge > 0 && er > p_.range.dead_band)
+			u = std::max(u, std::min(p_.far_surge, p_.range.out_max));
+		o.surge = cut * u;
 	} else {
 		range_.clear();
 		o.surge = cut * p_.cruise_surge;

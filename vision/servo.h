@@ -50,8 +50,10 @@ struct ServoParams {
 	PidParams range{3.0, 0.6, 0.3, 0.5, 0.6, 0.05};     // -> surge, -1..1
 	double min_surge = 0;         // tunable: lowest surge (0: a target too near gives no backing off)
 	double cruise_surge = 0.3;    // tunable: surge when the tracker gives no size (centred target)
-	double turn_cut = 0.8;        // tunable: surge scaled by 1 - |x offset| / turn_cut (turn first)
-	double desired_size = 0.22;   // tunable: the target's size (sqrt of box area, or the box height: FollowParams::size_measure, / image height) to keep
+	double turn_cut = 0.8;        // tunable: surge scaled by 1 - (|x offset| / turn_cut)^turn_cut_power (turn first)
+	double turn_cut_power = 1.5;  // tunable: 1 linear; > 1 keeps more surge near the centre
+	double far_surge = 0;         // tunable: surge at least this while the target is smaller than desired (feed-forward; 0 off)
+	double desired_size = 0.25;   // tunable: the target's size (sqrt of box area, or the box height: FollowParams::size_measure, / image height) to keep
 	double x_tau_s = 0.15;        // tunable: low-pass of the x offset, s
 	double y_tau_s = 0.6;         // tunable: of the y offset (the kick moves the fins up and down)
 	double size_tau_s = 0.8;      // tunable: of the size

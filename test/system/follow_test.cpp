@@ -128,7 +128,9 @@ TEST(Follow, TheRobotLearnsTheFinsAndFollowsTheDiverInView)
 	const double in_view = double(visible) / n, in_middle = double(central) / n;
 	std::printf("  follow: %d frames, diver visible %.3f, in the central 40%% %.3f\n", n, in_view, in_middle);
 	EXPECT_GE(in_view, 0.9) << "the diver in the image";
-	EXPECT_GE(in_middle, 0.68) << "the diver's box centre in the central 40% of the image (measured 0.75: both fins joined)";
+	// Measured 0.585 with the range kept at 4 m and the gentler turn cut (0.75 before, when the
+	// robot fell behind and lost the diver 43 s into the 5-minute dive; docs/servo.md).
+	EXPECT_GE(in_middle, 0.55) << "the diver's box centre in the central 40% of the image";
 
 	// The robot went after the diver: it swam several metres, and ended nearer the diver than
 	// where it started following.

@@ -133,6 +133,17 @@ TEST(Servo, TurnsFirstWhenTheTargetIsFarToTheSide)
 	const ServoOutput s = hold(side, at(kW - 5, kCy, p.desired_size / 2), 0, 1);
 	EXPECT_GT(c.surge, 0.2);
 	EXPECT_EQ(s.surge, 0) << "|x offset| >= turn_cut: no surge";
+	// Half-way to turn_cut: the linear cut halves the surge, the power 1.5 keeps 1 - 0.5^1.5.
+	ServoParams lin = p;
+	lin.turn_cut_power = 1;
+	Servo a(lin), b(p);
+	a.start(0);
+	b.start(0);
+	const double x = kCx + 0.5 * p.turn_cut * kW / 2; // x offset = turn_cut / 2 (offsets in half-widths)
+	const ServoOutput ol = hold(a, at(x, kCy, p.desired_size / 2), 0, 1);
+	const ServoOutput op = hold(b, at(x, kCy, p.desired_size / 2), 0, 1);
+	EXPECT_GT(op.surge, ol.surge * 1.15) << "power 1.5 keeps more surge a little off-centre";
+	EXPECT_GT(ol.surge, 0);
 }
 
 TEST(Servo, DeadBandAndNoSizeCruise)
