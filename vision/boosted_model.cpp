@@ -2,6 +2,7 @@
 //
 // Cell image, weak trackers, model file and type report (boosted_model.h).
 #include "boosted_model.h"
+#include "text_parse.h"
 
 #include <algorithm>
 #include <cairo.h>
@@ -292,38 +293,9 @@ bool parse_int(const std::string &s, long lo, long hi, long &out)
 	return true;
 }
 
-bool parse_double(const std::string &s, double &out)
-{
-	if (s.empty())
-		return false;
-	char *end = nullptr;
-	errno = 0;
-	const double v = std::strtod(s.c_str(), &end);
-	if (errno || *end || !std::isfinite(v))
-		return false;
-	out = v;
-	return true;
-}
-
-std::vector<std::string> split(const std::string &s, char sep)
-{
-	std::vector<std::string> out;
-	std::string cur;
-	for (char c : s) {
-		if (c == sep) {
-			out.push_back(cur);
-			cur.clear();
-		} else {
-			cur += c;
-		}
-	}
-	out.push_back(cur);
-	return out;
-}
-
 bool parse_block(const std::string &tok, WeakBlock &b, std::string &why)
 {
-	const auto f = split(tok, ',');
+	const auto f = text_split(tok, ',');
 	if (f.size() != 6) {
 		why = "block '" + tok + "' must be ch,dx,dy,n,op,threshold";
 		return false;
@@ -358,7 +330,7 @@ bool parse_block(const std::string &tok, WeakBlock &b, std::string &why)
 		return false;
 	}
 	double t;
-	if (!parse_double(f[5], t) || t < 0 || t > 1) {
+	if (!text_number(f[5], t) || t < 0 || t > 1) {
 		why = "block '" + tok + "': threshold must be a number in [0, 1]";
 		return false;
 	}
@@ -426,7 +398,7 @@ int boost_model_parse(const std::string &text, const std::string &name, BoostMod
 				return fail("sign '" + tok[3] + "' must be + or -");
 			// The trainer's alphas are ln((1 - e) / e) with e >= min_error: positive and small.
 			// Larger ones would make the model's total infinite and every vote round to 0.
-			if (!parse_double(tok[4], w.alpha) || !(w.alpha > 0 && w.alpha <= 1000))
+			if (!text_number(tok[4], w.alpha) || !(w.alpha > 0 && w.alpha <= 1000))
 				return fail("alpha '" + tok[4] + "' must be a number in (0, 1000]");
 			if (tok.size() != size_t(5 + w.type))
 				return fail("a type " + tok[1] + " tracker has " + tok[1] + " blocks, found " +

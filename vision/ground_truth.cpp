@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "ground_truth.h"
+#include "text_parse.h"
 
 #include <cerrno>
 #include <cmath>
@@ -10,16 +11,6 @@
 namespace db::vision {
 
 namespace {
-
-bool parse_double(const std::string &s, double &out)
-{
-	if (s.empty())
-		return false;
-	char *end = nullptr;
-	errno = 0;
-	out = std::strtod(s.c_str(), &end);
-	return end == s.c_str() + s.size() && errno != ERANGE && std::isfinite(out);
-}
 
 // A box field of the boxes format: a finite number, or any spelling of NaN (strtod's: "nan",
 // "-nan", "NaN", "nan(1)", ...), which says the target is absent.
@@ -50,22 +41,6 @@ bool parse_u64(const std::string &s, uint64_t &out)
 	return end == s.c_str() + s.size() && errno != ERANGE;
 }
 
-std::vector<std::string> split(const std::string &s, char sep)
-{
-	std::vector<std::string> out;
-	std::string cur;
-	for (char c : s) {
-		if (c == sep) {
-			out.push_back(cur);
-			cur.clear();
-		} else {
-			cur += c;
-		}
-	}
-	out.push_back(cur);
-	return out;
-}
-
 std::string where(const std::string &name, int line)
 {
 	return name + ":" + std::to_string(line) + ": ";
@@ -76,7 +51,7 @@ bool parse_box(const std::vector<std::string> &v, size_t first, TruthObject &o)
 {
 	double f[12];
 	for (int i = 0; i < 12; i++)
-		if (!parse_double(v[first + i], f[i]))
+		if (!text_number(v[first + i], f[i]))
 			return false;
 	if (f[0] != 0 && f[0] != 1)
 		return false;
@@ -110,11 +85,11 @@ int parse_divebuddy(std::istream &in, const std::string &name, TruthSequence &ou
 					const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
 					double d = 0;
 					// Out-of-range values are left unknown (0): the frames say.
-					if (k == "width" && parse_double(v, d) && d >= 1 && d <= 100000)
+					if (k == "width" && text_number(v, d) && d >= 1 && d <= 100000)
 						out.width = (int)d;
-					else if (k == "height" && parse_double(v, d) && d >= 1 && d <= 100000)
+					else if (k == "height" && text_number(v, d) && d >= 1 && d <= 100000)
 						out.height = (int)d;
-					else if (k == "fps" && parse_double(v, d) && d > 0 && d <= 10000)
+					else if (k == "fps" && text_number(v, d) && d > 0 && d <= 10000)
 						out.fps = d;
 				}
 			}
@@ -143,17 +118,17 @@ int parse_divebuddy(std::istream &in, const std::string &name, TruthSequence &ou
 					return -EINVAL;
 				}
 			} else if (k == "diver") {
-				const std::vector<std::string> p = split(v, ',');
+				const std::vector<std::string> p = text_split(v, ',');
 				TruthObject o;
 				o.name = "diver";
-				if (p.size() != 13 || !parse_box(p, 0, o) || !parse_double(p[12], o.kick_hz)) {
+				if (p.size() != 13 || !parse_box(p, 0, o) || !text_number(p[12], o.kick_hz)) {
 					err = where(name, n) + "diver=" + v +
 					      ": expected V,X,Y,W,H,XW,YW,ZW,XC,YC,ZC,D,KICK (V 0 or 1)";
 					return -EINVAL;
 				}
 				f.objects.push_back(o);
 			} else if (k == "target") {
-				const std::vector<std::string> p = split(v, ',');
+				const std::vector<std::string> p = text_split(v, ',');
 				TruthObject o;
 				if (p.size() != 13 || p[0].empty() || !parse_box(p, 1, o)) {
 					err = where(name, n) + "target=" + v +

@@ -16,6 +16,7 @@
 
 #include "study_plots.h"
 #include "tokens.h"
+#include "text_parse.h"
 
 namespace db::vision {
 
@@ -913,26 +914,13 @@ bool parse_int(const char *s, long lo, long hi, long &out)
 	return true;
 }
 
-bool parse_double(const std::string &s, double &out)
-{
-	if (s.empty())
-		return false;
-	char *end = nullptr;
-	errno = 0;
-	double v = std::strtod(s.c_str(), &end);
-	if (errno || *end || !std::isfinite(v))
-		return false;
-	out = v;
-	return true;
-}
-
 // "A:B", or "A" for A:A.
 bool parse_range(const std::string &s, double &lo, double &hi)
 {
 	const size_t c = s.find(':');
 	if (c == std::string::npos)
-		return parse_double(s, lo) && parse_double(s, hi);
-	return parse_double(s.substr(0, c), lo) && parse_double(s.substr(c + 1), hi);
+		return text_number(s, lo) && text_number(s, hi);
+	return text_number(s.substr(0, c), lo) && text_number(s.substr(c + 1), hi);
 }
 
 int mkdirs(const std::string &dir)
