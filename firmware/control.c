@@ -615,12 +615,20 @@ static void job_autopilot(struct control *c, uint64_t now_us)
 		e.heave = -pid_step(&c->depth_pid, c->depth_target_m - c->depth_m, c->depth_rate_m_s, dt);
 	/* Attitude (NED/FRD): hold the targets; yaw follows the commanded rate. */
 	if (c->imu_ok && !c->open_loop_attitude) {
-		if (c->yaw_rate_cmd != 0)
+		if (c->yaw_rate_cmd != 0) {
 			c->yaw_target_rad = wrap_pi(c->yaw_target_rad + c->yaw_rate_cmd * dt);
+			/* A turn faster than the robot can swim does not wind the target up: it leads
+			 * the heading by at most yaw_lead_max_rad, so the robot stops turning (or turns
+			 * back) as soon as it is told, not after unwinding a lead of many degrees. */
+			const double lead = wrap_pi(c->yaw_target_rad - c->yaw_rad);
+			if (fabs(lead) > k->yaw_lead_max_rad)
+				c->yaw_target_rad = wrap_pi(c->yaw_rad + copysign(k->yaw_lead_max_rad, lead));
+		}
 		const double *w = c->imu.gyro_rad_s;
 		e.roll = pid_step(&c->roll_pid, wrap_pi(c->roll_target_rad - c->roll_rad), w[0], dt);
 		e.pitch = pid_step(&c->pitch_pid, wrap_pi(c->pitch_target_rad - c->pitch_rad), w[1], dt);
-		e.yaw = pid_step(&c->yaw_pid, wrap_pi(c->yaw_target_rad - c->yaw_rad), w[2], dt);
+		/* Damping on the rate error: turning at the commanded rate is not braked. */
+		e.yaw = pid_step(&c->yaw_pid, wrap_pi(c->yaw_target_rad - c->yaw_rad), w[2] - c->yaw_rate_cmd, dt);
 	} else {
 		e.yaw = clamp(c->yaw_rate_cmd / k->yaw_rate_max_rad_s, -1, 1); /* open loop */
 	}

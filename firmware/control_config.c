@@ -46,14 +46,16 @@ static const struct db_config_key keys[] = {
 	D("attitude", "roll_kp", roll_pid.kp, 0, 100, "0.8", "effort per rad"),
 	D("attitude", "roll_ki", roll_pid.ki, 0, 100, "0.05", "effort per rad*s"),
 	D("attitude", "roll_kd", roll_pid.kd, 0, 100, "0.3", "effort per rad/s"),
-	D("attitude", "pitch_kp", pitch_pid.kp, 0, 100, "0.8", "effort per rad"),
-	D("attitude", "pitch_ki", pitch_pid.ki, 0, 100, "0.05", "effort per rad*s"),
-	D("attitude", "pitch_kd", pitch_pid.kd, 0, 100, "0.3", "effort per rad/s"),
+	D("attitude", "pitch_kp", pitch_pid.kp, 0, 100, "3.0", "effort per rad"),
+	D("attitude", "pitch_ki", pitch_pid.ki, 0, 100, "0.1", "effort per rad*s"),
+	D("attitude", "pitch_kd", pitch_pid.kd, 0, 100, "1.0", "effort per rad/s"),
 	D("attitude", "yaw_kp", yaw_pid.kp, 0, 100, "0.6", "effort per rad"),
 	D("attitude", "yaw_ki", yaw_pid.ki, 0, 100, "0.02", "effort per rad*s"),
 	D("attitude", "yaw_kd", yaw_pid.kd, 0, 100, "0.4", "effort per rad/s"),
 	D("attitude", "integral_limit", roll_pid.integral_limit, 0, 1, "0.2", "effort, each axis"),
 	D("attitude", "yaw_rate_max_rad_s", yaw_rate_max_rad_s, 0.01, 5, "0.6", "rad/s at full stick"),
+	D("attitude", "yaw_lead_max_deg", yaw_lead_max_rad, 1, 180, "20",
+	  "deg a commanded turn's heading target may lead the heading"),
 	D("failsafe", "vision_timeout_s", failsafe.vision_timeout_s, 0.1, 60, "3", "s without a vision heartbeat: hover"),
 	D("failsafe", "vision_surface_s", failsafe.vision_surface_s, 0, 600, "10", "s more: surface"),
 	D("failsafe", "gcs_timeout_s", failsafe.gcs_timeout_s, 0.5, 600, "5", "s"),
@@ -107,6 +109,7 @@ int control_config_load(const char *path, struct control_config *cfg, char *err)
 		cfg->roll_pid.output_limit = cfg->pitch_pid.output_limit = cfg->yaw_pid.output_limit = 1.0;
 		cfg->pitch_pid.integral_limit = cfg->yaw_pid.integral_limit = cfg->roll_pid.integral_limit;
 		cfg->failsafe.attitude_limit_rad *= M_PI / 180;
+		cfg->yaw_lead_max_rad *= M_PI / 180;
 		cfg->failsafe.command_timeout_s = cfg->command_timeout_s;
 		cfg->failsafe.hull_pressure_max_pa = cfg->surface_pressure_pa + cfg->hull_pressure_rise_pa;
 		if (cfg->failsafe.battery_critical_v > cfg->failsafe.battery_low_v) {

@@ -35,6 +35,7 @@ struct control_config {
 	double depth_rate_tau_s;   /* low-pass of the depth rate estimate */
 	struct pid_gains roll_pid, pitch_pid, yaw_pid; /* attitude hold: effort per rad */
 	double yaw_rate_max_rad_s;   /* MANUAL_CONTROL r = +-1000 turns this fast */
+	double yaw_lead_max_rad;     /* a commanded turn's heading target leads the heading by at most this */
 	struct failsafe_config failsafe;
 	double surface_depth_m;      /* shallower than this counts as at the surface */
 	double open_loop_heave;      /* up effort of open-loop surfacing, 0..1 */
