@@ -674,7 +674,11 @@ struct Executive::Impl {
 		const double yaw_cmd = std::isfinite(sp.yaw_rate) ? sp.yaw_rate : 0;
 		set_motion(std::clamp(surge_cmd, -p.follow_max_surge, p.follow_max_surge), yaw_cmd);
 		if (std::isfinite(sp.depth_rate_m_s) && sp.depth_rate_m_s != 0) {
-			const double base = have_target ? target : r->have_depth ? r->depth_m : NAN;
+			double base = have_target ? target : r->have_depth ? r->depth_m : NAN;
+			// The robot reaches a new depth seconds after the servo asks: a target moved at the
+			// servo's rate from the last target alone would run far past the diver and back.
+			if (std::isfinite(base) && r->have_depth)
+				base = std::clamp(base, r->depth_m - p.follow_depth_lead_m, r->depth_m + p.follow_depth_lead_m);
 			if (std::isfinite(base))
 				set_target(std::clamp(base, 0.0, p.max_depth_m) + sp.depth_rate_m_s * dt);
 		}

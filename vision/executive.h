@@ -152,6 +152,7 @@ struct ExecParams {
 	double tune_timeout_s = 30;    // tunable: TUNETRACKER waits this long for tuned()
 	double follow_lost_s = 5;      // tunable: FOLLOW gives up after the target is lost this long (then hovers)
 	double follow_max_surge = 0.6; // tunable: the servo's surge is clamped to this
+	double follow_depth_lead_m = 0.25; // tunable: the servo's depth target leads the measured depth by at most this
 	int max_instant_per_step = 8;  // commands that take no time, at most this many per step
 };
 

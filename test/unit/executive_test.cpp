@@ -860,6 +860,7 @@ TEST(Executive, FollowRampsDepthUsesTheSearchWhileLostAndSaysTheServosLines)
 	std::vector<std::string> toks = {"TUNETRACKER", "FOLLOW", "9"};
 	rig.start(commands_of(in, toks), toks);
 	bool told = false;
+	double stuck_max = 0; // the deepest target while the robot is held at 2.0 m
 	while (rig.t < 40 && rig.ex->state() == ExecState::Running) {
 		tr.now = rig.t;
 		if (rig.t > 8 && !told) {
@@ -868,6 +869,12 @@ TEST(Executive, FollowRampsDepthUsesTheSearchWhileLostAndSaysTheServosLines)
 			told = true;
 		}
 		rig.step();
+		bool any = false;
+		const double target = rig.depth_at(rig.t, &any);
+		if (any && rig.t < 6)
+			rig.view.depth_m = target; // the robot keeps up for the first 6 s ...
+		else if (any)
+			stuck_max = std::max(stuck_max, target); // ... then stays at the depth it reached
 	}
 	ASSERT_EQ(rig.ex->state(), ExecState::Done) << rig.ex->message();
 	const double f = rig.began("2/2 FOLLOW_DIVER 27s");
@@ -878,6 +885,9 @@ TEST(Executive, FollowRampsDepthUsesTheSearchWhileLostAndSaysTheServosLines)
 	const double d0 = rig.depth_at(f + 0.5, &any), d1 = rig.depth_at(f + 4.5, &any);
 	ASSERT_TRUE(any) << "the depth target is commanded while following";
 	EXPECT_NEAR(d1 - d0, 0.4, 0.05) << "0.1 m/s for 4 s";
+	EXPECT_GT(stuck_max, rig.view.depth_m + 0.2) << "the target still leads a robot that does not move";
+	EXPECT_LE(stuck_max, rig.view.depth_m + rig.p.follow_depth_lead_m + 0.1 * rig.dt + 1e-9)
+		<< "by at most follow_depth_lead_m: the target does not run away from it";
 	EXPECT_EQ(rig.surge_at(9), 0.0) << "lost: no surge";
 	EXPECT_DOUBLE_EQ(rig.yaw_at(9), -0.25) << "lost: the servo's search yaw";
 	EXPECT_TRUE(rig.said_text("FOLLOW: searching left")) << rig.said_all();
