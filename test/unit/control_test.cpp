@@ -181,12 +181,12 @@ protected:
 			0, 0, 0, 0);
 		push(vision_, msg);
 	}
-	void manual(int16_t x, uint8_t target = DB_MAV_SYSID)
+	void manual(int16_t x, uint8_t target = DB_MAV_SYSID, int16_t r = 0)
 	{
 		db_mav_tick(&vision_, t_);
 		mavlink_message_t msg;
 		mavlink_msg_manual_control_pack_status(vision_.sysid, vision_.compid, db_mav_tx(&vision_),
-						       &msg, target, x, 0, 500, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+						       &msg, target, x, 0, 500, r, 0, 0, 0, 0, 0, 0, 0, 0, 0,
 						       0, 0);
 		push(vision_, msg);
 	}
@@ -623,6 +623,38 @@ TEST_F(Control, ManualControlSurgeTimesOut)
 	manual(800, 9); // for another system
 	run(2);
 	EXPECT_EQ(c_.surge_cmd, 0.0);
+}
+
+// A turn the robot does not keep up with (the fake IMU holds the heading at 0): the heading target
+// leads by at most yaw_lead_max_deg, not by rate x time, so the robot stops turning as soon as it
+// is told; and turning at the commanded rate is not braked by the damping.
+TEST_F(Control, ACommandedTurnLeadsTheHeadingByABoundedAngleAndIsNotBraked)
+{
+	arm_at(1.0);
+	depth_target(1.0f); // swimming
+	for (int k = 0; k < 5; k++) { // 2 s of full right turn, refreshed before the command timeout
+		manual(0, DB_MAV_SYSID, 1000);
+		run_s(0.4);
+	}
+	ASSERT_EQ(c_.mode, CONTROL_MODE_SWIM);
+	const double lead = c_.yaw_target_rad - c_.yaw_rad;
+	EXPECT_NEAR(cfg_.yaw_lead_max_rad, 20 * M_PI / 180, 1e-12) << "config/control.ini's yaw_lead_max_deg";
+	EXPECT_NEAR(lead, cfg_.yaw_lead_max_rad, 1e-6) << "0.6 rad/s for 2 s would be 1.2 rad ahead";
+	// Not yet turning: the damping on the rate error pushes toward the commanded rate.
+	const double kp = cfg_.yaw_pid.kp, kd = cfg_.yaw_pid.kd, w = cfg_.yaw_rate_max_rad_s;
+	EXPECT_NEAR(c_.eff.yaw, std::min(1.0, kp * lead + c_.yaw_pid.integral + kd * w), 1e-3); // the integral moves after the output
+	// Turning right at the commanded rate: not braked (the old damping, -kd x rate, took kd x w off).
+	fake_->imu.gyro_rad_s[2] = w;
+	manual(0, DB_MAV_SYSID, 1000);
+	run(20);
+	const double at_rate = c_.eff.yaw;
+	EXPECT_NEAR(at_rate, kp * (c_.yaw_target_rad - c_.yaw_rad) + c_.yaw_pid.integral, 1e-3);
+	EXPECT_GT(at_rate, 0.1) << "still turning right";
+	// Told to stop while still spinning: the unwanted rate is braked at once.
+	manual(0, DB_MAV_SYSID, 0);
+	run(20);
+	EXPECT_NEAR(c_.eff.yaw, at_rate - kd * w, 0.01) << "braking the unwanted rate";
+	fake_->imu.gyro_rad_s[2] = 0;
 }
 
 TEST_F(Control, VisionHeartbeatLossHoversThenSurfaces)
