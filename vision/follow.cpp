@@ -62,9 +62,10 @@ struct FileCfg {
 	char size_from_box[8];
 	char tune_target[8];
 	char size_measure[8];
+	char aim[8];
 	double scale, tune_region_frac, tune_max_jump_frac, tune_min_area_frac, tune_max_bg_share;
 	int tune_frames, tune_min_sat, tune_min_val, relearn_frames;
-	double relearn_min_confidence;
+	double relearn_min_confidence, relearn_max_drift;
 	BlobParams blob;
 	ServoParams servo;
 };
@@ -94,6 +95,7 @@ const KeyDef kKeys[] = {
     {"tracker", "size_from_box", DB_CONFIG_STRING, F(size_from_box), sizeof(FileCfg::size_from_box), 0, 0, "auto (blob only), yes or no: the box's size gives the range"},
     {"tracker", "tune_target", DB_CONFIG_STRING, F(tune_target), sizeof(FileCfg::tune_target), 0, 0, "what TUNETRACKER learns: auto (body for whole-object trackers), patch or body"},
     {"tracker", "size_measure", DB_CONFIG_STRING, F(size_measure), sizeof(FileCfg::size_measure), 0, 0, "the size the servo keeps: auto (height for whole-object trackers), area or height"},
+    {"tracker", "aim", DB_CONFIG_STRING, F(aim), sizeof(FileCfg::aim), 0, 0, "where the servo points: auto (body for patch trackers), target (the tracked box) or body (the diver round it)"},
     {"tracker", "scale", DB_CONFIG_DOUBLE, F(scale), 0, 0.05, 1, "frames downscaled by this before tracking, (0, 1]"},
     {"tracker", "tune_region_frac", DB_CONFIG_DOUBLE, F(tune_region_frac), 0, 0.1, 1, "TUNETRACKER's central region, fraction of the frame"},
     {"tracker", "tune_frames", DB_CONFIG_INT, F(tune_frames), 0, 1, 1000, "frames tracked in a row after learning = tuned"},
@@ -104,6 +106,7 @@ const KeyDef kKeys[] = {
     {"tracker", "tune_min_val", DB_CONFIG_INT, F(tune_min_val), 0, 0, 255, "least brightness of a colour (0..255)"},
     {"tracker", "relearn_frames", DB_CONFIG_INT, F(relearn_frames), 0, 0, 100000, "learn the target again every this many frames (0: never)"},
     {"tracker", "relearn_min_confidence", DB_CONFIG_DOUBLE, F(relearn_min_confidence), 0, 0, 1, "... when the tracker's confidence is at least this"},
+    {"tracker", "relearn_max_drift", DB_CONFIG_DOUBLE, F(relearn_max_drift), 0, 0, 1, "the blob's colour learned again stays this near the one TUNETRACKER learned (normalised rg)"},
     {"blob", "k_sigma", DB_CONFIG_DOUBLE, F(blob) + offsetof(BlobParams, k_sigma), 0, 0.1, 20, "colour band: mean +- this x sigma"},
     {"blob", "min_halfwidth", DB_CONFIG_DOUBLE, F(blob) + offsetof(BlobParams, min_halfwidth), 0, 0, 1, "colour band at least this either side (normalised rg)"},
     {"blob", "min_confidence", DB_CONFIG_DOUBLE, F(blob) + offsetof(BlobParams, min_confidence), 0, 0, 1, "below this the target is lost"},
@@ -176,6 +179,7 @@ bool follow_config_load(const std::string &path, FollowParams &p, std::string &e
 	std::snprintf(d.size_from_box, sizeof d.size_from_box, "%s", "auto");
 	std::snprintf(d.tune_target, sizeof d.tune_target, "%s", p.tune_target < 0 ? "auto" : p.tune_target ? "body" : "patch");
 	std::snprintf(d.size_measure, sizeof d.size_measure, "%s", p.size_measure < 0 ? "auto" : p.size_measure ? "height" : "area");
+	std::snprintf(d.aim, sizeof d.aim, "%s", p.aim < 0 ? "auto" : p.aim ? "body" : "target");
 	d.scale = p.scale;
 	d.tune_region_frac = p.tune_region_frac;
 	d.tune_max_jump_frac = p.tune_max_jump_frac;
@@ -186,6 +190,7 @@ bool follow_config_load(const std::string &path, FollowParams &p, std::string &e
 	d.tune_min_val = p.tune_min_val;
 	d.relearn_frames = p.relearn_frames;
 	d.relearn_min_confidence = p.relearn_min_confidence;
+	d.relearn_max_drift = p.relearn_max_drift;
 	d.blob = p.blob;
 	d.servo = p.servo;
 	std::vector<std::string> dflt(kNKeys);
@@ -224,6 +229,11 @@ bool follow_config_load(const std::string &path, FollowParams &p, std::string &e
 		q.size_measure = sm == "auto" ? -1 : sm == "height";
 	else
 		return err = path + ":" + std::to_string(lines[3]) + ": [tracker] size_measure: '" + sm + "' is not auto, area or height", false;
+	const std::string am = c.aim;
+	if (am == "auto" || am == "target" || am == "body")
+		q.aim = am == "auto" ? -1 : am == "body";
+	else
+		return err = path + ":" + std::to_string(lines[4]) + ": [tracker] aim: '" + am + "' is not auto, target or body", false;
 	q.scale = c.scale;
 	q.tune_region_frac = c.tune_region_frac;
 	q.tune_max_jump_frac = c.tune_max_jump_frac;
@@ -234,6 +244,7 @@ bool follow_config_load(const std::string &path, FollowParams &p, std::string &e
 	q.tune_min_val = c.tune_min_val;
 	q.relearn_frames = c.relearn_frames;
 	q.relearn_min_confidence = c.relearn_min_confidence;
+	q.relearn_max_drift = c.relearn_max_drift;
 	q.blob = c.blob;
 	q.servo = c.servo;
 	if (q.servo.hold_s + q.servo.search_s > q.servo.give_up_s)
@@ -349,6 +360,8 @@ bool follow_tracker_whole(const std::string &name)
 }
 
 namespace {
+constexpr double kAimMaxBoxFrac = 0.3; // tunable: a body round the fins covering more of the frame is the background (0.6 let the floor in)
+constexpr double kAimOffsetGain = 0.3; // tunable: the body's offset from the fins moves this fraction toward each frame's
 constexpr double kBodyK = 3.5;        // tunable: a body pixel differs from its row's water by this x the water's s.d. ...
 constexpr double kBodyMinDiff = 18;   // tunable: ... and by at least this (0..255, any channel)
 constexpr double kBodyJoinFrac = 0.02; // tunable: closing that joins suit, fins and skin, x frame width
@@ -356,17 +369,19 @@ constexpr double kBodyWindow = 1.5;     // tunable: the body is looked for withi
 constexpr double kBodyMaxWinFrac = 0.8; // tunable: a body filling more of that window is the water, not told apart
 } // namespace
 
-bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why, cv::Rect *body)
+bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body, std::string &why, double max_frame_frac,
+		       double window)
 {
-	cv::Rect patch, inner;
-	if (!pick_patch(bgr, p, patch, inner, why))
-		return false;
 	const int W = bgr.cols, H = bgr.rows;
 	// A window about the patch (the diver round the fins), its water modelled row by row from the
 	// window's left and right edges: local, because the water and the pool floor change colour
 	// across the view with range (a frame-wide model took the near floor for the diver).
-	const int g = int(std::lround(kBodyWindow * std::max(patch.width, patch.height)));
+	const int g = int(std::lround(window * std::max(patch.width, patch.height)));
 	const cv::Rect win = cv::Rect(patch.x - g, patch.y - g, patch.width + 2 * g, patch.height + 2 * g) & cv::Rect(0, 0, W, H);
+	if (patch.area() <= 0 || win.width < 8 || win.height < 2) {
+		why = "the patch is outside the frame or too small to look round";
+		return false;
+	}
 	const int side = std::max(2, win.width / 10);
 	cv::Mat fg(H, W, CV_8U, cv::Scalar(0));
 	for (int y = win.y; y < win.y + win.height; y++) {
@@ -407,12 +422,21 @@ bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &regio
 	}
 	const cv::Rect b(stats.at<int>(id, cv::CC_STAT_LEFT), stats.at<int>(id, cv::CC_STAT_TOP), stats.at<int>(id, cv::CC_STAT_WIDTH),
 			 stats.at<int>(id, cv::CC_STAT_HEIGHT));
-	if (b.area() > kTuneMaxBoxFrac * W * H || b.area() > kBodyMaxWinFrac * win.area()) {
+	if (b.area() > max_frame_frac * W * H || b.area() > kBodyMaxWinFrac * win.area()) {
 		why = strfmt("what stands out round the colour patch is the background (%dx%d at %d,%d)", b.width, b.height, b.x, b.y);
 		return false;
 	}
+	body = b;
+	return true;
+}
+
+bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why, cv::Rect *body)
+{
+	cv::Rect patch, inner, b;
+	if (!pick_patch(bgr, p, patch, inner, why) || !follow_body_round(bgr, patch, b, why, kTuneMaxBoxFrac, kBodyWindow))
+		return false;
 	region = cv::Rect(b.x + b.width / 4, b.y + b.height / 4, std::max(2, b.width / 2), std::max(2, b.height / 2)) &
-		 cv::Rect(0, 0, W, H);
+		 cv::Rect(0, 0, bgr.cols, bgr.rows);
 	if (body)
 		*body = b;
 	if (region.area() < 4) {
@@ -435,6 +459,10 @@ struct FollowTracker::Impl {
 	cv::Point2f tune_last;
 	std::string tune_why;
 	TrackResult last;
+	bool aimed = false; // the body round the target was found on the last frame (aim), box in full-frame px
+	cv::Rect2f aim;
+	bool have_off = false; // aim_off: the body's centre less the target's, low-passed (full-frame px)
+	cv::Point2f aim_off;
 	double last_frame_t = -1;
 	cv::Mat small;
 	std::vector<std::string> reports;
@@ -443,6 +471,7 @@ struct FollowTracker::Impl {
 
 	bool whole() const { return tr && follow_tracker_whole(tr->name()); }
 	bool whole_target() const { return p.tune_target < 0 ? whole() : p.tune_target > 0; }
+	bool aim_body() const { return p.aim < 0 ? !whole() : p.aim > 0; }
 
 	// The tracker's result in full-frame pixels.
 	TrackResult full(const TrackResult &r) const
@@ -454,20 +483,24 @@ struct FollowTracker::Impl {
 		return o;
 	}
 
-	// Learn the target again on the inside of the tracked box, in a second tracker, and take it
-	// only when it finds the same target on the same frame (about the same place and size): a
-	// model that crept onto the background would otherwise be kept.
+	// Learn the target again.  The blob learns from its own pixels on this frame (the largest
+	// part of a joined target, not the wetsuit between the fins), near the colour TUNETRACKER
+	// learned.  Another tracker learns on the inside of the tracked box, in a second tracker,
+	// taken only when it finds the same target on the same frame (about the same place and
+	// size): a model that crept onto the background would otherwise be kept.
 	void relearn(const cv::Mat &img, const TrackResult &r)
 	{
-		// A blob of joined parts (both fins) is learned on its largest part: the middle of the
-		// joined box is the wetsuit between them.
-		const auto *blob = dynamic_cast<const BlobTracker *>(tr.get());
-		const cv::Rect2f on = blob ? blob->part_box() : r.box;
+		std::string err;
+		if (auto *blob = dynamic_cast<BlobTracker *>(tr.get())) {
+			if (blob->relearn(p.relearn_max_drift, err))
+				relearned++;
+			return;
+		}
+		const cv::Rect2f on = r.box;
 		const cv::Point2f oc(on.x + on.width / 2, on.y + on.height / 2);
 		const cv::Rect inner = cv::Rect(int(std::lround(oc.x - on.width / 4)), int(std::lround(oc.y - on.height / 4)),
 						std::max(2, int(on.width / 2)), std::max(2, int(on.height / 2))) &
 				       cv::Rect(0, 0, img.cols, img.rows);
-		std::string err;
 		std::unique_ptr<Tracker> fresh = maker ? maker() : nullptr;
 		if (!fresh || inner.area() < 4 || !fresh->init(img, inner, err))
 			return;
@@ -573,6 +606,30 @@ void FollowTracker::on_frame(const cv::Mat &bgr, double t_s)
 		sm.found = r.found;
 		sm.x_px = m.last.centre.x;
 		sm.y_px = m.last.centre.y;
+		// A patch tracker follows the fins, which trail a diver seen side on by most of her
+		// length: the servo points at the body round them (its size still the fins').
+		// The body is not told from the water on every frame (a fin over a lane line joins the
+		// floor): the servo points at the fins plus the body's offset from them, low-passed
+		// over the frames that found it.
+		m.aimed = false;
+		cv::Rect body;
+		std::string why;
+		if (!r.found)
+			m.have_off = false; // found again, she may have turned: the offset is learned afresh
+		if (r.found && m.aim_body()) {
+			if (follow_body_round(*img, cv::Rect(r.box) & cv::Rect(0, 0, img->cols, img->rows), body, why, kAimMaxBoxFrac, kBodyWindow)) {
+				const float k = float(1.0 / m.p.scale);
+				m.aim = cv::Rect2f(body.x * k, body.y * k, body.width * k, body.height * k);
+				m.aimed = true;
+				const cv::Point2f off = cv::Point2f(m.aim.x + m.aim.width / 2, m.aim.y + m.aim.height / 2) - m.last.centre;
+				m.aim_off = m.have_off ? m.aim_off + float(kAimOffsetGain) * (off - m.aim_off) : off;
+				m.have_off = true;
+			}
+			if (m.have_off) {
+				sm.x_px = std::clamp(m.last.centre.x + m.aim_off.x, 0.0f, float(bgr.cols - 1));
+				sm.y_px = std::clamp(m.last.centre.y + m.aim_off.y, 0.0f, float(bgr.rows - 1));
+			}
+		}
 		const char *nm = m.tr->name();
 		const bool sized = m.p.size_from_box < 0 ? !std::strcmp(nm, "blob") || !std::strcmp(nm, "boosted") ||
 								   !std::strcmp(nm, "fourier-colour")
@@ -594,7 +651,7 @@ bool FollowTracker::tune(double t_s, std::string &why)
 		return false;
 	}
 	m.tuning = true;
-	m.is_tuned = m.learned = m.visible = false;
+	m.is_tuned = m.learned = m.visible = m.have_off = false;
 
 	m.stable = 0;
 	m.tune_why = "no frame yet";
@@ -620,6 +677,7 @@ bool FollowTracker::follow(bool on, double t_s, std::string &why)
 		return false;
 	}
 	m.following = true;
+	m.have_off = false;
 	m.servo.start(t_s);
 	return true;
 }
@@ -657,6 +715,12 @@ bool FollowTracker::tuning() const { return impl_->tuning; }
 bool FollowTracker::following() const { return impl_->following; }
 const char *FollowTracker::tracker_name() const { return impl_->tr ? impl_->tr->name() : "none"; }
 const TrackResult &FollowTracker::last() const { return impl_->last; }
+bool FollowTracker::last_aim(cv::Rect2f &body) const
+{
+	if (impl_->aimed)
+		body = impl_->aim;
+	return impl_->aimed;
+}
 const Servo &FollowTracker::servo() const { return impl_->servo; }
 
 } // namespace db::vision

@@ -52,6 +52,10 @@ struct FollowParams {
 	// whole-object trackers (a diver's box is 2-3x wider side-on than from behind; its height
 	// changes little with the heading), area for the others.
 	int size_measure = -1;
+	// Where the servo points: 0 the tracked box's centre; 1 the diver's body round it
+	// (follow_body_round(): a patch tracker holds the fins, which trail a diver seen side on by
+	// most of her length); -1 auto: the body for patch trackers, the box for whole-object ones.
+	int aim = -1;
 	double scale = 0.5;             // tunable: frames downscaled by this before tracking (cost), (0, 1]
 	double tune_region_frac = 0.5;  // tunable: TUNETRACKER searches the central region this fraction of the frame
 	int tune_frames = 8;            // tunable: tracked this many frames in a row after learning = tuned
@@ -67,6 +71,10 @@ struct FollowParams {
 	// and restarts the Fourier kick history, so they are never relearned.
 	int relearn_frames = 15;        // tunable
 	double relearn_min_confidence = 0.3; // tunable
+	// The blob learns again from the fins' own pixels (BlobTracker::relearn), never further than
+	// this from the colour TUNETRACKER learned (normalised rg): learned on the inside of its box,
+	// the colour crept onto the water and the floor within a minute.
+	double relearn_max_drift = 0.05; // tunable
 	// The blob tracker as made for following ([blob] in config/servo.ini): a wider colour band and
 	// a lower confidence floor than tracker.h's defaults, because the diver's fins change colour
 	// with range and shape with every kick (rendered pool: the defaults lose them within 1 m).
@@ -75,6 +83,7 @@ struct FollowParams {
 		b.k_sigma = 4.0;        // tunable
 		b.min_halfwidth = 0.06; // tunable
 		b.min_confidence = 0.05; // tunable
+		b.min_area_px = 20;     // tunable: a fin at 7 m is about 15 px at half size (30 lost her there, 15 the short follow)
 		b.open_px = 0;          // tunable: a fin seen edge-on is 2-3 px thick at half size; an opening erases it
 		b.area_adapt = 0.1;     // tunable: the fins' area swings with the kick and falls with range
 		b.join_scale = 10;      // tunable: both fins are one target (their middle does not kick)
@@ -130,6 +139,9 @@ public:
 	const char *tracker_name() const;
 	// The last frame's result in full-frame pixels (found = false before tuning).
 	const TrackResult &last() const;
+	// The body the servo pointed at on the last frame (aim), full-frame pixels; false when it
+	// pointed at the tracked box.
+	bool last_aim(cv::Rect2f &body) const;
 	const Servo &servo() const;
 
 private:
@@ -147,6 +159,14 @@ bool follow_pick_target(const cv::Mat &bgr, const FollowParams &p, cv::Rect &reg
 // given, gets the whole box.  false with why when there is no patch or the body is the background.
 bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why,
 		      cv::Rect *body = nullptr);
+// The diver's body round a patch known to be hers (the fins, the tracked box): the pixels
+// within window x the patch's larger side of it that stand out from their row's water (modelled
+// on that window's left and right edges), joined by a closing, and the component holding the
+// patch's centre.  false with why when there is none or it is the background (more than
+// max_frame_frac of the frame or 0.8 of that window).  TUNETRACKER and the servo's aim use window
+// 1.5.
+bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body, std::string &why,
+		       double max_frame_frac, double window);
 
 } // namespace db::vision
 

@@ -5,6 +5,7 @@
 #include "boosted.h"
 #include "fourier_tracker.h"
 #include "fused_tracker.h"
+#include "strfmt.h"
 #include "tracker_opencv.h"
 
 #include <algorithm>
@@ -99,6 +100,8 @@ struct BlobTracker::Impl {
 	bool ready = false;
 	cv::Scalar lo, hi;       // thresholds on (r, g)
 	cv::Vec2d mean_rg;       // the learned colour
+	cv::Vec2d init_rg;       // the colour init() learned (relearn() stays near it)
+	int last_id = 0;         // the target's largest part in labels, when the last frame found it
 	double halfwidth = 0;    // |hi - mean| in (r, g), the colour-distance scale
 	double learned_area = 0; // pixels of the target's blob at init
 	cv::Point2f last;
@@ -106,6 +109,17 @@ struct BlobTracker::Impl {
 	bool lost = true;
 
 	cv::Mat rg, bright, seg, labels, stats, centroids; // reused between frames
+
+	// The colour band: mean +- max(k_sigma x sd, min_halfwidth) in r and g.
+	void set_colour(const cv::Scalar &mean, const cv::Scalar &sd)
+	{
+		const double k = p.k_sigma, w = p.min_halfwidth;
+		const double hr = std::max(k * sd[0], w), hg = std::max(k * sd[1], w);
+		lo = cv::Scalar(mean[0] - hr, mean[1] - hg);
+		hi = cv::Scalar(mean[0] + hr, mean[1] + hg);
+		mean_rg = cv::Vec2d(mean[0], mean[1]);
+		halfwidth = std::hypot(hr, hg);
+	}
 
 	// Normalised (r, g) as CV_32FC2, and the mask of pixels bright enough to have a colour.
 	void normalise(const cv::Mat &bgr)
@@ -211,12 +225,8 @@ bool BlobTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::string &
 	}
 	cv::Scalar mean, sd;
 	cv::meanStdDev(n.rg(region), mean, sd, n.bright(region));
-	const double k = n.p.k_sigma, w = n.p.min_halfwidth;
-	const double hr = std::max(k * sd[0], w), hg = std::max(k * sd[1], w);
-	n.lo = cv::Scalar(mean[0] - hr, mean[1] - hg);
-	n.hi = cv::Scalar(mean[0] + hr, mean[1] + hg);
-	n.mean_rg = cv::Vec2d(mean[0], mean[1]);
-	n.halfwidth = std::hypot(hr, hg);
+	n.set_colour(mean, sd);
+	n.init_rg = n.mean_rg;
 	n.segment();
 	// The target's blob is the component under the region (the region may be only its inside).
 	const cv::Point2f c(region.x + region.width / 2.0f, region.y + region.height / 2.0f);
@@ -253,6 +263,7 @@ TrackResult BlobTracker::track(const cv::Mat &bgr)
 	const int i = m.pick(m.last, radius);
 	if (i == 0) {
 		m.lost = true;
+		m.last_id = 0;
 		return r;
 	}
 	const Impl::Joined j = m.join(i);
@@ -265,6 +276,7 @@ TrackResult BlobTracker::track(const cv::Mat &bgr)
 	r.box = j.box;
 	r.centre = j.centre;
 	r.found = r.confidence >= m.p.min_confidence;
+	m.last_id = r.found ? i : 0;
 	if (r.found) {
 		m.last = r.centre;
 		m.last_box = r.box;
@@ -279,6 +291,38 @@ TrackResult BlobTracker::track(const cv::Mat &bgr)
 }
 
 cv::Rect2f BlobTracker::part_box() const { return impl_->last_part; }
+
+bool BlobTracker::relearn(double max_drift, std::string &err)
+{
+	Impl &m = *impl_;
+	if (!m.ready || m.last_id <= 0) {
+		err = "the last frame did not find the target";
+		return false;
+	}
+	// Its pixels in the colour band (the component's, after the closing, also holds the water
+	// it filled in).
+	cv::Mat band;
+	cv::inRange(m.rg, m.lo, m.hi, band);
+	const cv::Mat mask = (m.labels == m.last_id) & band & m.bright;
+	const int n = cv::countNonZero(mask);
+	if (n < m.p.min_area_px) {
+		err = "the target has " + std::to_string(n) + " pixels of its colour, fewer than " + std::to_string(m.p.min_area_px);
+		return false;
+	}
+	const cv::Scalar mean = cv::mean(m.rg, mask);
+	const double drift = std::hypot(mean[0] - m.init_rg[0], mean[1] - m.init_rg[1]);
+	if (!(drift <= max_drift)) {
+		err = strfmt("its colour is %.3f from the one first learned (at most %.3f)", drift, max_drift);
+		return false;
+	}
+	// The band keeps init()'s width: learned from one part's own pixels it would narrow to one
+	// shade, and lose the fin that turns its other side to the light.
+	const double hr = (m.hi[0] - m.lo[0]) / 2, hg = (m.hi[1] - m.lo[1]) / 2;
+	m.lo = cv::Scalar(mean[0] - hr, mean[1] - hg);
+	m.hi = cv::Scalar(mean[0] + hr, mean[1] + hg);
+	m.mean_rg = cv::Vec2d(mean[0], mean[1]);
+	return true;
+}
 
 // ==== HistogramTracker ==========================================================================
 

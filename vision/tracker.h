@@ -97,6 +97,13 @@ public:
 	// is 0.  A model learned again should be learned on it, not on the middle of a joined box
 	// (a diver's wetsuit between the fins).
 	cv::Rect2f part_box() const;
+	// Learn the colour again from the target's own pixels on the last frame (its largest part's,
+	// not its box's: a thin fin's box is mostly water): the band moves to their mean and keeps
+	// its width and the confidence's area.  Refused,
+	// with err, when the last frame did not find the target or the new colour lies more than
+	// max_drift (normalised rg) from the one init() learned: a model that creeps a little each
+	// time would end on the background.
+	bool relearn(double max_drift, std::string &err);
 
 private:
 	struct Impl;

@@ -2,9 +2,10 @@
 //
 // The closed-loop follow's figure (docs/servo.md, docs/performance.md): a 5-minute follow dive in
 // the simulator with the real control and vision stacks (divebuddy-sim --launch --record).  The
-// diver shows TUNETRACKER 1 1 REPEAT FOLLOW 9 EXECUTE (FOLLOW_DIVER 27 s, eleven times: 297 s),
-// turns round, swims off down the pool and then laps an oval (13 x 7 m, about 0.3 m/s), rising
-// and sinking between 2.0 and 2.5 m.
+// diver shows TUNETRACKER FOLLOW 1 0 0 EXECUTE (FOLLOW_DIVER 300 s), turns round, swims off down
+// the pool and then laps an oval (13 x 7 m, about 0.3 m/s) clockwise seen from above, rising and
+// sinking between 2.0 and 2.5 m.  A second dive is the same but for the oval's sense: at its start
+// she turns straight back and swims over the robot, 1.7 m above it, then laps anticlockwise.
 //
 //   tracker.follow_in_view_fraction  frames of the follow whose diver box centre lies in the
 //                                    central 40 % of the image (|dx| <= 0.2 w, |dy| <= 0.2 h)
@@ -12,11 +13,12 @@
 //   tracker.follow_visible_fraction  ... with the diver anywhere in the image
 //   tracker.follow_s                 simulated seconds of following measured
 //   tracker.follow_wall_s            wall-clock seconds of the whole run
+//   tracker.follow_uturn_*           the same four for the second dive (no goal)
 //
 // Usage: follow_figures --out-dir DIR (run from the repository's top).  The simulator is
 // $DIVEBUDDY_BIN/divebuddy-sim, else ../bin/divebuddy-sim next to this program's folder
-// (build/<target>/bench/ -> build/<target>/bin/).  Writes follow_5min.ini and follow_5min.txt
-// (the run's console) into DIR.
+// (build/<target>/bench/ -> build/<target>/bin/).  Writes follow_5min.ini, follow_uturn.ini and
+// their runs' consoles (.txt) into DIR.
 //
 // A 5-minute FOLLOW is costly (config/dialog.ini's execution-time limit, 120 s), so the robot asks
 // on its OLED before running it; the diver answers with the YES card, and the program as read runs
@@ -55,7 +57,8 @@ std::string bin_dir(const char *argv0)
 	return p.substr(0, p.rfind('/')) + "/bin"; // .../bin
 }
 
-std::string scenario_text()
+// uturn: the oval anticlockwise, entered by turning straight back over the robot.
+std::string scenario_text(bool uturn)
 {
 	std::ostringstream s;
 	s << "; Written by test/bench/follow_figures.cpp: the 5-minute follow dive.\n"
@@ -68,15 +71,16 @@ std::string scenario_text()
 	     "waypoint = 0 6.0 -3.0 -2.0\nwaypoint = 12 3.5 -1.0 -2.0\n"
 	     "waypoint = 17 3.5 0.0 -2.0 180\nwaypoint = 29.7 3.5 0.0 -2.0 180\n"
 	     "waypoint = 30.7 3.5 0.0 -2.0 0\n";
-	// Away down the pool to (10, 3.5), then the oval x = 10 - 6.5 cos(th), y = 3.5 sin(th) from
-	// th = pi/2 (heading +x), clockwise seen from above (turning right first), 110 s a
-	// lap, two and a half laps, the depth rising and sinking between 2.0 and 2.5 m.
+	// Away down the pool to (10, 3.5), then the oval x = 10 + 6.5 cos(th), y = 3.5 sin(th) from
+	// th = pi/2 (heading on, +x), clockwise seen from above (turning right first), 110 s a
+	// lap, two and a half laps, the depth rising and sinking between 2.0 and 2.5 m.  uturn:
+	// x = 10 - 6.5 cos(th), heading back (-x) at once, anticlockwise.
 	s << "waypoint = 35.5 3.5 0.0 -2.0\nwaypoint = 59.5 10.0 3.5 -2.2\n";
-	const double t0 = 59.5, lap_s = 110, end = 35.5 + 310;
+	const double t0 = 59.5, lap_s = 110, end = 35.5 + 310, sense = uturn ? -1 : 1;
 	for (double t = t0 + 5; t <= end + 1e-9; t += 5) {
 		const double th = M_PI / 2 - 2 * M_PI * (t - t0) / lap_s;
 		char b[96];
-		std::snprintf(b, sizeof b, "waypoint = %.1f %.3f %.3f %.3f\n", t, 10 - 6.5 * std::cos(th), 3.5 * std::sin(th),
+		std::snprintf(b, sizeof b, "waypoint = %.1f %.3f %.3f %.3f\n", t, 10 + sense * 6.5 * std::cos(th), 3.5 * std::sin(th),
 			      -2.25 + 0.25 * std::sin(2 * M_PI * (t - t0) / 45));
 		s << b;
 	}
@@ -107,32 +111,19 @@ double stamp_of(const std::string &out, const std::string &what, size_t from = 0
 	return t;
 }
 
-} // namespace
-
-int main(int argc, char **argv)
+// One dive: its scenario written to DIR/NAME.ini and run, its console kept in DIR/NAME.txt, its
+// figures printed as tracker.follow<tag>_*.
+void dive(const std::string &out_dir, const char *argv0, const std::string &name, bool uturn, const std::string &tag)
 {
-	std::string out_dir;
-	for (int i = 1; i < argc; i++) {
-		if (!std::strcmp(argv[i], "--out-dir") && i + 1 < argc) {
-			out_dir = argv[++i];
-		} else {
-			std::fprintf(stderr, "usage: %s --out-dir DIR\n", argv[0]);
-			return 2;
-		}
-	}
-	if (out_dir.empty()) {
-		std::fprintf(stderr, "usage: %s --out-dir DIR\n", argv[0]);
-		return 2;
-	}
-	const std::string scenario = out_dir + "/follow_5min.ini";
-	std::ofstream(scenario) << scenario_text();
+	const std::string scenario = out_dir + "/" + name + ".ini";
+	std::ofstream(scenario) << scenario_text(uturn);
 	if (!std::ifstream(scenario))
 		fail("cannot write " + scenario);
 	dbtest::TempDir run;
 	char here[4096];
 	if (!getcwd(here, sizeof here))
 		fail("getcwd");
-	std::string bins = bin_dir(argv[0]);
+	std::string bins = bin_dir(argv0);
 	if (bins[0] != '/')
 		bins = std::string(here) + "/" + bins;
 	const std::string abs_scenario = scenario[0] == '/' ? scenario : std::string(here) + "/" + scenario;
@@ -140,7 +131,8 @@ int main(int argc, char **argv)
 	dbtest::Result r = dbtest::run({bins + "/divebuddy-sim", "--launch", "--scenario", abs_scenario, "--quiet",
 					"--run-dir", run.path, "--record"});
 	const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-	std::ofstream(out_dir + "/follow_5min.txt") << r.out << r.err;
+	const std::string console = out_dir + "/" + name + ".txt";
+	std::ofstream(console) << r.out << r.err;
 	if (r.status != 0 && r.status != 1)
 		fail("divebuddy-sim exited " + std::to_string(r.status) + ": " + r.err);
 	// The dialog: asked, answered YES, and ran the program as read.
@@ -150,17 +142,17 @@ int main(int argc, char **argv)
 			if (l.rfind("[vision]", 0) == 0 &&
 			    (l.find("dialog: confirm?") != std::string::npos || l.find("dialog: decision:") != std::string::npos ||
 			     l.find("dialog: show YES") != std::string::npos || l.find("dialog: run:") != std::string::npos))
-				std::printf("# %s\n", l.c_str());
+				std::printf("# %s: %s\n", name.c_str(), l.c_str());
 	}
 	if (r.out.find("dialog: run: TUNETRACKER FOLLOW_DIVER 1 0 0 EXECUTE") == std::string::npos)
-		fail("the dialog did not run the program as read (see " + out_dir + "/follow_5min.txt)");
+		fail("the dialog did not run the program as read (see " + console + ")");
 	// The follow: from the first FOLLOW_DIVER command to the end of the program.
 	const double t0 = stamp_of(r.out, "FOLLOW_DIVER 300s");
 	double t1 = stamp_of(r.out, "exec: done");
 	if (std::isnan(t1))
 		t1 = stamp_of(r.out, "exec: FAILED");
 	if (std::isnan(t0) || std::isnan(t1))
-		fail("the follow did not run (see " + out_dir + "/follow_5min.txt)");
+		fail("the follow did not run (see " + console + ")");
 	std::istringstream gt(dbtest::slurp(run.file("camera_truth.txt")));
 	long n = 0, visible = 0, central = 0;
 	for (std::string l; std::getline(gt, l);) {
@@ -181,13 +173,35 @@ int main(int argc, char **argv)
 		central += v == 1 && std::fabs(x + w / 2 - 359.5) <= 0.2 * 720 && std::fabs(y + h / 2 - 239.5) <= 0.2 * 480;
 	}
 	if (n == 0)
-		fail("no camera truth for the follow");
-	std::printf("{\"name\": \"tracker.follow_in_view_fraction\", \"value\": %.4f, \"unit\": \"fraction\", \"frames\": %ld}\n",
-		    double(central) / n, n);
-	std::printf("{\"name\": \"tracker.follow_visible_fraction\", \"value\": %.4f, \"unit\": \"fraction\"}\n",
+		fail("no camera truth for the follow (" + name + ")");
+	const char *g = tag.c_str();
+	std::printf("{\"name\": \"tracker.follow%s_in_view_fraction\", \"value\": %.4f, \"unit\": \"fraction\", \"frames\": %ld}\n",
+		    g, double(central) / n, n);
+	std::printf("{\"name\": \"tracker.follow%s_visible_fraction\", \"value\": %.4f, \"unit\": \"fraction\"}\n", g,
 		    double(visible) / n);
-	std::printf("{\"name\": \"tracker.follow_s\", \"value\": %.1f, \"unit\": \"s\"}\n", t1 - t0);
-	std::printf("{\"name\": \"tracker.follow_wall_s\", \"value\": %.1f, \"unit\": \"s\"}\n", wall_s);
+	std::printf("{\"name\": \"tracker.follow%s_s\", \"value\": %.1f, \"unit\": \"s\"}\n", g, t1 - t0);
+	std::printf("{\"name\": \"tracker.follow%s_wall_s\", \"value\": %.1f, \"unit\": \"s\"}\n", g, wall_s);
 	std::fflush(stdout);
+}
+
+} // namespace
+
+int main(int argc, char **argv)
+{
+	std::string out_dir;
+	for (int i = 1; i < argc; i++) {
+		if (!std::strcmp(argv[i], "--out-dir") && i + 1 < argc) {
+			out_dir = argv[++i];
+		} else {
+			std::fprintf(stderr, "usage: %s --out-dir DIR\n", argv[0]);
+			return 2;
+		}
+	}
+	if (out_dir.empty()) {
+		std::fprintf(stderr, "usage: %s --out-dir DIR\n", argv[0]);
+		return 2;
+	}
+	dive(out_dir, argv[0], "follow_5min", false, "");
+	dive(out_dir, argv[0], "follow_uturn", true, "_uturn");
 	return 0;
 }

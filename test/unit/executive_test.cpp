@@ -863,8 +863,8 @@ TEST(Executive, FollowRampsDepthUsesTheSearchWhileLostAndSaysTheServosLines)
 	double stuck_max = 0; // the deepest target while the robot is held at 2.0 m
 	while (rig.t < 40 && rig.ex->state() == ExecState::Running) {
 		tr.now = rig.t;
-		if (rig.t > 8 && !told) {
-			tr.visible = false; // lost from 8 s: the servo searches
+		if (rig.t > 12 && !told) {
+			tr.visible = false; // lost from 12 s: the servo searches
 			tr.lines.push_back("FOLLOW: searching left");
 			told = true;
 		}
@@ -873,7 +873,7 @@ TEST(Executive, FollowRampsDepthUsesTheSearchWhileLostAndSaysTheServosLines)
 		const double target = rig.depth_at(rig.t, &any);
 		if (any && rig.t < 6)
 			rig.view.depth_m = target; // the robot keeps up for the first 6 s ...
-		else if (any)
+		else if (any && rig.t < 12)
 			stuck_max = std::max(stuck_max, target); // ... then stays at the depth it reached
 	}
 	ASSERT_EQ(rig.ex->state(), ExecState::Done) << rig.ex->message();
@@ -885,14 +885,14 @@ TEST(Executive, FollowRampsDepthUsesTheSearchWhileLostAndSaysTheServosLines)
 	const double d0 = rig.depth_at(f + 0.5, &any), d1 = rig.depth_at(f + 4.5, &any);
 	ASSERT_TRUE(any) << "the depth target is commanded while following";
 	EXPECT_NEAR(d1 - d0, 0.4, 0.05) << "0.1 m/s for 4 s";
-	EXPECT_GT(stuck_max, rig.view.depth_m + 0.2) << "the target still leads a robot that does not move";
-	EXPECT_LE(stuck_max, rig.view.depth_m + rig.p.follow_depth_lead_m + 0.1 * rig.dt + 1e-9)
-		<< "by at most follow_depth_lead_m: the target does not run away from it";
-	EXPECT_EQ(rig.surge_at(9), 0.0) << "lost: no surge";
-	EXPECT_DOUBLE_EQ(rig.yaw_at(9), -0.25) << "lost: the servo's search yaw";
+	// 6 s at 0.1 m/s would put it 0.6 m ahead.
+	EXPECT_NEAR(stuck_max, rig.view.depth_m + rig.p.follow_depth_lead_m, 0.1 * rig.dt + 1e-9)
+		<< "the target leads a robot that does not move by follow_depth_lead_m, and no more";
+	EXPECT_EQ(rig.surge_at(13), 0.0) << "lost: no surge";
+	EXPECT_DOUBLE_EQ(rig.yaw_at(13), -0.25) << "lost: the servo's search yaw";
 	EXPECT_TRUE(rig.said_text("FOLLOW: searching left")) << rig.said_all();
 	EXPECT_TRUE(rig.said_text("FOLLOW: diver lost, hovering")) << "gave up after follow_lost_s:\n" << rig.said_all();
-	EXPECT_EQ(rig.yaw_at(8.05 + rig.p.follow_lost_s + 0.2), 0.0) << "after giving up: no motion";
+	EXPECT_EQ(rig.yaw_at(12.05 + rig.p.follow_lost_s + 0.2), 0.0) << "after giving up: no motion";
 	EXPECT_FALSE(tr.on);
 	EXPECT_EQ(rig.ex->outcomes()[1].kind, CommandOutcome::Failed);
 }

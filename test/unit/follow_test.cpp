@@ -64,6 +64,30 @@ struct Rig {
 	}
 };
 
+// A FollowTracker made with p and tuned on rig's frames from t (within 3 s; t is left at the
+// frame after it tuned); nullptr, with the failure recorded, when it did not tune.
+std::unique_ptr<FollowTracker> tuned_tracker(Rig &rig, const FollowParams &p, double &t)
+{
+	std::string err, why;
+	auto f = FollowTracker::create(p, err);
+	if (!f) {
+		ADD_FAILURE() << err;
+		return nullptr;
+	}
+	if (!f->tune(t, why)) {
+		ADD_FAILURE() << why;
+		return nullptr;
+	}
+	for (const double end = t + 3; t < end && !f->tuned(); t += 1.0 / 15)
+		f->on_frame(rig.frame(t), t);
+	if (!f->tuned()) {
+		cv::Rect patch;
+		ADD_FAILURE() << "not tuned in 3 s: " << (follow_pick_target(rig.frame(t), p, patch, why) ? "picked, then lost" : why);
+		return nullptr;
+	}
+	return f;
+}
+
 std::string write(const std::string &name, const std::string &text)
 {
 	const std::string path = "/tmp/divebuddy-follow-test-" + name;
@@ -155,14 +179,10 @@ TEST(FollowTracker, FollowingADiverToTheRightTurnsRight)
 	Rig rig(diver_away(4.5, -1.0, -2.0)); // y is left: -1 m is to the right
 	FollowParams p;
 	p.tune_region_frac = 0.9; // the diver is off centre: look wider
-	std::string err, why;
-	auto f = FollowTracker::create(p, err);
-	ASSERT_NE(f, nullptr) << err;
-	ASSERT_TRUE(f->tune(0, why));
+	std::string why;
 	double t = 0;
-	for (; t < 3 && !f->tuned(); t += 1.0 / 15)
-		f->on_frame(rig.frame(t), t);
-	ASSERT_TRUE(f->tuned());
+	auto f = tuned_tracker(rig, p, t);
+	ASSERT_NE(f, nullptr);
 	TrackerSetpoint sp;
 	EXPECT_FALSE(f->setpoint(t, sp)) << "no setpoint before follow(true)";
 	ASSERT_TRUE(f->follow(true, t, why)) << why;
@@ -174,6 +194,74 @@ TEST(FollowTracker, FollowingADiverToTheRightTurnsRight)
 	EXPECT_EQ(f->servo().state(), ServoState::Tracking);
 	ASSERT_TRUE(f->follow(false, t, why));
 	EXPECT_FALSE(f->setpoint(t, sp));
+}
+
+// Seen from the side, the fins trail the diver by most of her length: the servo points at her body
+// round them (aim = auto for the blob), not at the fins.  (Fully side on, 90°, the row model does
+// not tell her legs from the wall behind them: the body found is the fins' box, 91 px off against
+// 110: see docs/servo.md.)
+TEST(FollowTracker, AnObliqueDiverIsAimedAtByHerBodyNotHerFins)
+{
+	// Facing away while TUNETRACKER learns her fins, then turned to swim to the right across the
+	// view at 60° (from 2.5 s to 3.5 s), her fins to the left of her body.
+	Scene s = diver_away(4.0, 0, -2.0);
+	DiverWaypoint w = s.diver.path[0];
+	w.t_s = 2.5;
+	s.diver.path.push_back(w);
+	w.t_s = 3.5;
+	w.pos_m[1] = -0.6; // her chest to the right, the fins about the middle
+	w.yaw_deg = -60;
+	s.diver.path.push_back(w);
+	Rig rig(s);
+	FollowParams p;
+	p.tune_region_frac = 0.9;
+	std::string why;
+	double t = 0;
+	auto f = tuned_tracker(rig, p, t);
+	ASSERT_NE(f, nullptr);
+	ASSERT_TRUE(f->follow(true, t, why)) << why;
+	for (; t < 4; t += 1.0 / 15) // she turns
+		f->on_frame(rig.frame(t), t);
+	int n = 0, found = 0, aimed = 0;
+	double fins_err = 0, aim_err = 0;
+	for (double end = t + 2; t < end; t += 1.0 / 15, n++) {
+		f->on_frame(rig.frame(t), t);
+		const BoxTruth &d = rig.truth.diver;
+		const cv::Point2f c(float(d.x_px + d.w_px / 2), float(d.y_px + d.h_px / 2));
+		if (!f->last().found)
+			continue; // a fin edge-on
+		found++;
+		fins_err += std::fabs(f->last().centre.x - c.x);
+		cv::Rect2f body;
+		if (f->last_aim(body)) {
+			aimed++;
+			aim_err += std::fabs(body.x + body.width / 2 - c.x);
+		}
+	}
+	ASSERT_GE(found, 0.8 * n) << "the fins tracked";
+	fins_err /= found;
+	aim_err /= std::max(aimed, 1);
+	std::printf("  oblique: fins found on %d of %d frames, the body on %d; mean x error: fins %.0f px, body %.0f px\n",
+		    found, n, aimed, fins_err, aim_err);
+	EXPECT_GT(fins_err, 40) << "the fins are well behind her centre side on";
+	EXPECT_GE(aimed, n / 3) << "the body is told from the water on many frames";
+	EXPECT_LT(aim_err, 0.6 * fins_err) << "the body's centre is hers (measured 49 px against 98)";
+	// The servo's x offset follows the body: she is at the image's centre, so it is small,
+	// while the fins alone are far to the left.
+	TrackerSetpoint sp;
+	ASSERT_TRUE(f->setpoint(t, sp));
+	p.aim = 0;
+	double u = 0;
+	auto g = tuned_tracker(rig, p, u);
+	ASSERT_NE(g, nullptr);
+	ASSERT_TRUE(g->follow(true, u, why)) << why;
+	for (; u < 6; u += 1.0 / 15)
+		g->on_frame(rig.frame(u), u);
+	TrackerSetpoint fins_sp;
+	ASSERT_TRUE(g->setpoint(u, fins_sp));
+	cv::Rect2f none;
+	EXPECT_FALSE(g->last_aim(none)) << "aim = target: the tracked box";
+	EXPECT_GT(sp.yaw_rate, fins_sp.yaw_rate + 0.05) << "aiming at the fins turns her body away to the right";
 }
 
 TEST(FollowTracker, LosesTheDiverWhoLeavesAndSaysSo)
@@ -265,6 +353,9 @@ TEST(FollowConfig, TheShippedFileLoadsAsTheDefaults)
 	EXPECT_DOUBLE_EQ(p.scale, d.scale);
 	EXPECT_EQ(p.tune_frames, d.tune_frames);
 	EXPECT_EQ(p.relearn_frames, d.relearn_frames);
+	EXPECT_DOUBLE_EQ(p.relearn_max_drift, d.relearn_max_drift);
+	EXPECT_EQ(p.aim, d.aim);
+	EXPECT_EQ(p.blob.min_area_px, d.blob.min_area_px);
 	EXPECT_DOUBLE_EQ(p.blob.k_sigma, d.blob.k_sigma);
 	EXPECT_DOUBLE_EQ(p.blob.min_confidence, d.blob.min_confidence);
 	for (auto ax : {&ServoParams::yaw, &ServoParams::depth, &ServoParams::range}) {
@@ -309,6 +400,11 @@ TEST(FollowConfig, KeysAreTakenAndBadFilesNamedWithTheirLine)
 	ASSERT_TRUE(follow_config_load(write("tt2.ini", "[tracker]\ntune_target = body\nsize_measure = height\n"), p, err)) << err;
 	EXPECT_EQ(p.tune_target, 1);
 	EXPECT_EQ(p.size_measure, 1);
+	EXPECT_FALSE(follow_config_load(write("aim.ini", "[tracker]\naim = fins\n"), q, err));
+	EXPECT_NE(err.find(":2: [tracker] aim"), std::string::npos) << err;
+	ASSERT_TRUE(follow_config_load(write("aim2.ini", "[tracker]\naim = target\nrelearn_max_drift = 0.02\n"), p, err)) << err;
+	EXPECT_EQ(p.aim, 0);
+	EXPECT_DOUBLE_EQ(p.relearn_max_drift, 0.02);
 	EXPECT_FALSE(follow_config_load(write("sfb.ini", "[tracker]\nsize_from_box = maybe\n"), q, err));
 	EXPECT_NE(err.find(":2: [tracker] size_from_box"), std::string::npos) << err;
 	EXPECT_FALSE(follow_config_load(write("lost.ini", "[lost]\nhold_s = 4\nsearch_s = 4\ngive_up_s = 5\n"), q, err));
@@ -317,3 +413,4 @@ TEST(FollowConfig, KeysAreTakenAndBadFilesNamedWithTheirLine)
 	EXPECT_NE(err.find("/nonexistent/servo.ini"), std::string::npos) << err;
 	EXPECT_EQ(q.tracker, "blob") << "a failed load leaves the parameters alone";
 }
+

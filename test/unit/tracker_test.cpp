@@ -249,3 +249,38 @@ TEST(BlobJoin, TwoFinsAreOneTargetWhoseMiddleDoesNotKick)
 	EXPECT_LT(j_hi - j_lo, 20) << "the pair's middle hardly moves";
 	EXPECT_NEAR((j_lo + j_hi) / 2, hip.y, 12);
 }
+
+// The blob learns its colour again from the target's own pixels on the last frame: a small shift
+// is followed, one beyond max_drift from the colour init() learned is refused, and so is a frame
+// that did not find the target.
+TEST(BlobRelearn, FollowsASmallColourShiftAndRefusesADriftOrALostTarget)
+{
+	Scene scene(5);
+	const cv::Point2f at(160, 120);
+	const cv::Mat f0 = scene.render(at, cv::Point2f(-1, -1), 1.0, 0);
+	BlobParams p; // as made for following (vision/follow.h): a band at least 0.06 either side
+	p.k_sigma = 4;
+	p.min_halfwidth = 0.06;
+	BlobTracker b(p);
+	std::string err;
+	ASSERT_TRUE(b.init(f0, cv::Rect(int(at.x) - 8, int(at.y) - 6, 16, 12), err)) << err;
+	ASSERT_TRUE(b.track(f0).found);
+	EXPECT_TRUE(b.relearn(0.05, err)) << err;
+	// The same target a little greener (normalised r -0.025, g +0.027: about 0.037 away).
+	cv::Mat f1 = scene.render(cv::Point2f(-100, -100), cv::Point2f(-1, -1), 1.0, 0);
+	cv::ellipse(f1, cv::Point(at), kAxes, 0, 0, 360, cv::Scalar(40, 80, 205), cv::FILLED, cv::LINE_AA);
+	const TrackResult r1 = b.track(f1);
+	ASSERT_TRUE(r1.found) << "confidence " << r1.confidence;
+	EXPECT_FALSE(b.relearn(0.02, err)) << "0.037 from the first colour, at most 0.02 allowed";
+	EXPECT_NE(err.find("from the one first learned"), std::string::npos) << err;
+	EXPECT_TRUE(b.relearn(0.05, err)) << err;
+	EXPECT_TRUE(b.track(f1).found) << "the band moved with it";
+	// Gone: nothing to learn from.
+	const cv::Mat empty = scene.render(cv::Point2f(-100, -100), cv::Point2f(-1, -1), 1.0, 0);
+	EXPECT_FALSE(b.track(empty).found);
+	EXPECT_FALSE(b.relearn(0.10, err)) << "lost";
+	EXPECT_NE(err.find("did not find"), std::string::npos) << err;
+	// A fresh tracker has found nothing yet.
+	BlobTracker fresh;
+	EXPECT_FALSE(fresh.relearn(0.10, err));
+}
