@@ -93,6 +93,7 @@ struct FourierDetector::Impl {
 	std::vector<float> best_ratio, best_sub, best_bc, rest_amp, scratch;
 	std::vector<float> band_amp; // 17 x ncell kick-band amplitude of every full trajectory (else 0)
 	float threshold = 0;
+	std::vector<float> row_threshold; // per grid row (scene_rows), else all `threshold`
 	std::vector<int> order, stack;
 	std::vector<uint8_t> mark;
 	std::vector<FourierDetection> dets;
@@ -534,7 +535,7 @@ struct FourierDetector::Impl {
 			if (len[cur][size_t(d) * ncell + c] < p.run_length)
 				continue;
 			const float band = band_amp[size_t(d) * ncell + c];
-			if (band < threshold)
+			if (band < row_threshold[c / gw])
 				continue;
 			amplitudes(d, c, amp, true, false);
 			amplitudes(d, c, amp, false, true);
@@ -590,6 +591,19 @@ struct FourierDetector::Impl {
 		}
 		std::nth_element(scratch.begin(), scratch.begin() + (3 * nl) / 4, scratch.begin() + nl);
 		threshold = float(std::max(p.min_amplitude, p.scene_factor * scratch[(3 * nl) / 4]));
+		// scene_rows: the level of the rows around each box instead (sun glints flicker over
+		// the surface at the top of the view, a floor at the bottom; a diver between them must
+		// stand out of her own rows' flicker, not of theirs).
+		row_threshold.assign(size_t(gh), threshold);
+		if (p.scene_rows > 0)
+			for (int y = 0; y < gh; ++y) {
+				const int ya = std::max(0, y - p.scene_rows), yb = std::min(gh - 1, y + p.scene_rows);
+				int m = 0;
+				for (int c = ya * gw; c < (yb + 1) * gw; ++c)
+					scratch[m++] = rest_amp[c];
+				std::nth_element(scratch.begin(), scratch.begin() + (3 * m) / 4, scratch.begin() + m);
+				row_threshold[y] = float(std::max(p.min_amplitude, p.scene_factor * scratch[(3 * m) / 4]));
+			}
 		// Every full trajectory's kick-band amplitude, once.
 		for (int c = 0; c < ncell; ++c) {
 			best_amp[c] = 0;
@@ -757,6 +771,16 @@ double FourierDetector::last_shift_response() const { return impl_->W ? impl_->s
 double FourierDetector::light_gain() const { return impl_->W ? impl_->gain : 1; }
 cv::Point2f FourierDetector::direction_velocity(int d) const { return impl_->velocity(d); }
 
+cv::Mat FourierDetector::cell_luminance(cv::Point &origin_px, cv::Size &cell_px) const
+{
+	Impl &m = *impl_;
+	origin_px = {m.cx0, m.cy0};
+	cell_px = {m.cw, m.ch};
+	if (!m.W || m.n == 0)
+		return {};
+	return cv::Mat(m.ncy, m.ncx, CV_32F, m.cells[m.cell_cur].data());
+}
+
 cv::Rect FourierDetector::box_rect(int col, int row) const
 {
 	const Impl &m = *impl_;
@@ -818,6 +842,17 @@ struct FourierTracker::Impl {
 	cv::Point2f offset0{0, 0};
 	int since_acquire = 0;
 	bool prior_report = false; // reporting the init region while the detector warms up
+	// The body (body_extent): the offset from the fins' estimate to the body box's centre,
+	// smoothed, and the last body box; scratch for the region growing (kept, not reallocated).
+	cv::Point2f body_off{0, 0};
+	cv::Rect2f body;
+	bool have_body = false;
+	std::vector<uint8_t> body_mark;
+	std::vector<int> body_stack;
+	std::vector<float> body_rim;
+	double body_len = 0; // the diver's expected length in the image (her box's larger side), px
+	int body_only = 0;   // body-following updates since the last kick
+	bool body_len_known = false; // from the init region or the bodies found since
 
 	explicit Impl(const FourierTrackerParams &q) : p(q), det(q.detector) {}
 
@@ -877,6 +912,112 @@ struct FourierTracker::Impl {
 		return offset0 * w + m * (1 - w);
 	}
 
+	// The diver's extent around the kicking region `kick` (px): the luminance cells connected
+	// to it (8-neighbours) that differ from the water's level by more than the threshold, inside
+	// a window of her expected length around it (docs/fourier-tracker.md "The body").  The
+	// water's level is a blend of the medians of the window's four sides, its spread the rim's
+	// median deviation from that.  false when nothing stands out, or when what does reaches the
+	// window's rim or is far longer than she is (the floor, a lane line: not her body).
+	bool find_body(const cv::Rect2f &kick, cv::Rect2f &out)
+	{
+		cv::Point org;
+		cv::Size cs;
+		const cv::Mat L = det.cell_luminance(org, cs);
+		if (L.empty())
+			return false;
+		// The window: the kicking region's centre +- the diver's expected length (her whole body
+		// lies within it wherever the fins are), at least body_window_boxes beyond the region.
+		const double ex = std::max(p.body_window_boxes * p.detector.box_w_px, body_len - kick.width / 2),
+		             ey = std::max(p.body_window_boxes * p.detector.box_h_px, body_len - kick.height / 2);
+		const int x0 = std::max(0, int(std::floor((kick.x - ex - org.x) / cs.width)));
+		const int y0 = std::max(0, int(std::floor((kick.y - ey - org.y) / cs.height)));
+		const int x1 = std::min(L.cols - 1, int(std::ceil((kick.x + kick.width + ex - org.x) / cs.width)) - 1);
+		const int y1 = std::min(L.rows - 1, int(std::ceil((kick.y + kick.height + ey - org.y) / cs.height)) - 1);
+		const int ww = x1 - x0 + 1, wh = y1 - y0 + 1;
+		if (ww < 4 || wh < 4)
+			return false;
+		// The water's level: a blend of the rim's four sides' medians (the light falls off with
+		// depth and toward the view's edges, so one level would call half the window foreground).
+		body_rim.clear();
+		auto side_median = [&](int xa, int ya, int dx, int dy, int n) {
+			const size_t b = body_rim.size();
+			for (int i = 0; i < n; ++i)
+				body_rim.push_back(L.at<float>(ya + i * dy, xa + i * dx));
+			std::nth_element(body_rim.begin() + b, body_rim.begin() + b + n / 2, body_rim.end());
+			return body_rim[b + n / 2];
+		};
+		const float top = side_median(x0, y0, 1, 0, ww), bottom = side_median(x0, y1, 1, 0, ww);
+		const float left = side_median(x0, y0, 0, 1, wh), right = side_median(x1, y0, 0, 1, wh);
+		auto level = [&](int x, int y) {
+			const float u = float(x - x0) / float(ww - 1), v = float(y - y0) / float(wh - 1);
+			return 0.5f * (top * (1 - v) + bottom * v + left * (1 - u) + right * u);
+		};
+		body_rim.clear();
+		for (int x = x0; x <= x1; ++x) {
+			body_rim.push_back(std::abs(L.at<float>(y0, x) - level(x, y0)));
+			body_rim.push_back(std::abs(L.at<float>(y1, x) - level(x, y1)));
+		}
+		for (int y = y0 + 1; y < y1; ++y) {
+			body_rim.push_back(std::abs(L.at<float>(y, x0) - level(x0, y)));
+			body_rim.push_back(std::abs(L.at<float>(y, x1) - level(x1, y)));
+		}
+		const size_t mid = body_rim.size() / 2;
+		std::nth_element(body_rim.begin(), body_rim.begin() + mid, body_rim.end());
+		const float thr = float(std::max(p.body_contrast, p.body_contrast_mads * 1.4826 * body_rim[mid]));
+		auto fg = [&](int x, int y) { return std::abs(L.at<float>(y, x) - level(x, y)) > thr; };
+		body_mark.assign(size_t(ww) * wh, 0);
+		body_stack.clear();
+		// Seeds: the foreground cells whose centre lies in the kicking region.
+		for (int y = y0; y <= y1; ++y)
+			for (int x = x0; x <= x1; ++x) {
+				const float cx = org.x + (x + 0.5f) * cs.width, cy = org.y + (y + 0.5f) * cs.height;
+				if (cx >= kick.x && cx < kick.x + kick.width && cy >= kick.y && cy < kick.y + kick.height &&
+				    fg(x, y)) {
+					body_mark[size_t(y - y0) * ww + (x - x0)] = 1;
+					body_stack.push_back(y * L.cols + x);
+				}
+			}
+		if (body_stack.empty())
+			return false;
+		int bx0 = x1, bx1 = x0, by0 = y1, by1 = y0, count = 0;
+		while (!body_stack.empty()) {
+			const int c = body_stack.back();
+			body_stack.pop_back();
+			const int x = c % L.cols, y = c / L.cols;
+			++count;
+			bx0 = std::min(bx0, x);
+			bx1 = std::max(bx1, x);
+			by0 = std::min(by0, y);
+			by1 = std::max(by1, y);
+			for (int j = std::max(y0, y - 1); j <= std::min(y1, y + 1); ++j)
+				for (int i = std::max(x0, x - 1); i <= std::min(x1, x + 1); ++i) {
+					uint8_t &mk = body_mark[size_t(j - y0) * ww + (i - x0)];
+					if (!mk && fg(i, j)) {
+						mk = 1;
+						body_stack.push_back(j * L.cols + i);
+					}
+				}
+		}
+		const double bw = (bx1 - bx0 + 1) * cs.width, bh = (by1 - by0 + 1) * cs.height;
+		// The window holds her whole body wherever the fins are: what reaches its rim runs on
+		// beyond her (the floor, a lane line she swims over), or she is cut by the frame's edge.
+		const bool rim = bx0 == x0 || bx1 == x1 || by0 == y0 || by1 == y1;
+		if (count < 3 || rim || (body_len_known && std::max(bw, bh) > p.body_max_growth * body_len))
+			return false;
+		out = cv::Rect2f(float(org.x + bx0 * cs.width), float(org.y + by0 * cs.height),
+		                 float((bx1 - bx0 + 1) * cs.width), float((by1 - by0 + 1) * cs.height));
+		return true;
+	}
+
+	// The seed of the body check at acquisition, for a kick centred at c: the boxes around it
+	// (a group's whole box may also hold what its weaker boxes lit up, the floor below her; for
+	// the offset, once tracking, the group's box is the better seed: her legs).
+	cv::Rect2f kick_seed(const cv::Point2f &c) const
+	{
+		const float w = float(p.detector.box_w_px), h = float(p.detector.box_h_px);
+		return {c.x - w, c.y - h, 2 * w, 2 * h};
+	}
+
 	void acquire(const std::vector<FourierDetection> &ds)
 	{
 		// Thesis §4.2.3: start at the trajectory with the highest low-frequency amplitude, near
@@ -889,7 +1030,12 @@ struct FourierTracker::Impl {
 		const double grow = lost_frames * p.reacquire_growth_boxes / p.detector.fps;
 		const cv::Point2f pc(prior.x + prior.width / 2, prior.y + prior.height / 2);
 		double best_key = 0;
+		cv::Rect2f b;
 		for (const FourierDetection &d : ds) {
+			// Away from the init region, a kick without a compact body beside it is the floor, a
+			// lane line or the glare (near the region, the caller has said she is there).
+			if (p.body_extent && p.body_required && (anywhere || lost_frames > 0) && !find_body(kick_seed(d.centre), b))
+				continue;
 			double key = d.amplitude;
 			if (!anywhere) {
 				const double gxp = prior.width / 2 + (p.prior_boxes + grow) * p.detector.box_w_px,
@@ -941,8 +1087,37 @@ struct FourierTracker::Impl {
 		return r;
 	}
 
+	// The body-following update (body_extent, no kick in the gate): her body found around where
+	// the filter predicts it (the last body box, moved with the prediction) gives a measurement of
+	// the fins' position, body centre - offset, with body_follow_boxes s.d.  false (nothing done)
+	// without a body so far, after body_follow_s of such updates without a kick, or when the body
+	// is not found.
+	template <class H> bool follow_body(const H &h)
+	{
+		if (!p.body_extent || !have_body || !(p.body_follow_s > 0) ||
+		    since_update >= p.body_follow_s * p.detector.fps) // frames since the last kick
+			return false;
+		const cv::Point2f c(float(ukf.mean()(0)) + body_off.x, float(ukf.mean()(1)) + body_off.y);
+		const cv::Rect2f seed(c.x - body.width / 4, c.y - body.height / 4, body.width / 2, body.height / 2);
+		cv::Rect2f b;
+		if (!find_body(seed, b))
+			return false;
+		const cv::Point2f bc(b.x + b.width / 2, b.y + b.height / 2);
+		Ukf<2, 2>::MeasCov R = Ukf<2, 2>::MeasCov::Zero();
+		R(0, 0) = std::pow(p.body_follow_boxes * p.detector.box_w_px, 2);
+		R(1, 1) = std::pow(p.body_follow_boxes * p.detector.box_h_px, 2);
+		if (ukf.update(h, Ukf<2, 2>::Meas(bc.x - body_off.x, bc.y - body_off.y), R) != 0)
+			return false;
+		++body_only;
+		body = b;
+		confidence = std::max(confidence * 0.98, p.min_confidence + 0.05);
+		return true;
+	}
+
 	void lose()
 	{
+		have_body = false;
+		body_only = 0;
 		tracking = false;
 		have_prior = true;
 		lost_frames = 1;
@@ -963,6 +1138,10 @@ struct FourierTracker::Impl {
 			prior_report = false;
 			if (lost_frames == 0)
 				have_prior = false;
+			// ... and so does the body: its box, offset and length are in the old pixels.
+			have_body = false;
+			body_only = 0;
+			body_len_known = false;
 		}
 		frame_w = bgr.cols;
 		frame_h = bgr.rows;
@@ -970,6 +1149,8 @@ struct FourierTracker::Impl {
 		gx += sh.x;
 		gy += sh.y;
 		const std::vector<FourierDetection> &ds = det.detections();
+		bool kicked = false; // the filter was updated with a kick this frame
+		auto h = [](const Ukf<2, 2>::State &x) { return x; };
 		if (!tracking) {
 			if (have_prior) { // the init region or the lost diver's last place moves with the scene
 				if (lost_frames > 0) {
@@ -979,6 +1160,7 @@ struct FourierTracker::Impl {
 				}
 			}
 			acquire(ds);
+			kicked = tracking;
 			if (!tracking && prior_report) {
 				// Warm-up: the region given to init() is the diver until the detector has a
 				// window's worth of frames (it cannot see anything before); then it fades.
@@ -1000,7 +1182,6 @@ struct FourierTracker::Impl {
 			}
 			++since_update;
 			++since_acquire;
-			auto h = [](const Ukf<2, 2>::State &x) { return x; };
 			const FourierDetection *best = nullptr;
 			double best_d2 = p.gate_mahalanobis * p.gate_mahalanobis;
 			for (const FourierDetection &d : ds) {
@@ -1031,10 +1212,39 @@ struct FourierTracker::Impl {
 				v_rel = v_rel * (1 - a) + vi * a;
 				scene_pos = sp;
 				since_update = 0;
+				body_only = 0;
+				kicked = true;
+			} else if (follow_body(h)) {
+				// No kick this frame, but her body is where the filter expects it: a weak update
+				// from it keeps the track on her through a missed kick (body_follow_s at most).
 			} else if (++coast > p.coast_frames) {
 				lose();
 			} else {
 				confidence *= 0.85;
+			}
+		}
+		if (tracking && p.body_extent) {
+			const cv::Point2f fins(float(ukf.mean()(0)), float(ukf.mean()(1)));
+			box.x = fins.x - box.width / 2;
+			box.y = fins.y - box.height / 2;
+			cv::Rect2f b;
+			if (kicked && find_body(box, b)) {
+				const cv::Point2f o(b.x + b.width / 2 - fins.x, b.y + b.height / 2 - fins.y);
+				const float a = have_body ? float(p.body_smoothing) : 1.f;
+				body_off = body_off * (1 - a) + o * a;
+				body = b;
+				body_len = body_len_known ? body_len + 0.1 * (std::max(b.width, b.height) - body_len)
+				                          : std::max(b.width, b.height);
+				body_len_known = true;
+				have_body = true;
+			}
+			if (have_body) {
+				last = fins + body_off;
+				last.x = std::clamp(last.x, 0.f, float(frame_w - 1));
+				last.y = std::clamp(last.y, 0.f, float(frame_h - 1));
+				TrackResult r = result();
+				r.box = cv::Rect2f(last.x - body.width / 2, last.y - body.height / 2, body.width, body.height);
+				return r;
 			}
 		}
 		if (tracking) {
@@ -1086,6 +1296,12 @@ bool FourierTracker::init(const cv::Mat &bgr, const cv::Rect &region, std::strin
 	m.v_rel = m.scene_pos = m.offset0 = cv::Point2f(0, 0);
 	m.gx = m.gy = 0;
 	m.since_update = m.since_acquire = 0;
+	m.body_off = cv::Point2f(0, 0);
+	m.have_body = false;
+	m.body_only = 0;
+	// Without a region her size is unknown (the window's rim alone then bounds her body).
+	m.body_len = empty ? 4.0 * dp.box_w_px : std::max(region.width, region.height);
+	m.body_len_known = !empty;
 	m.last = empty ? cv::Point2f(0.5f * (bgr.cols - 1), 0.5f * (bgr.rows - 1))
 	               : cv::Point2f(region.x + region.width / 2.0f, region.y + region.height / 2.0f);
 	m.box = empty ? cv::Rect2f() : cv::Rect2f(region);

@@ -19,13 +19,16 @@
 //                    thesis's selection rules, combined.  Several divers are reported.
 //   FourierTracker   the Tracker "fourier": a 2-D position UKF (five sigma points) started at the
 //                    strongest detection (near the init region, or near where the diver was
-//                    lost) and updated with the detection nearest its prediction.
+//                    lost) and updated with the detection nearest its prediction.  It reports
+//                    her body, not her fins: the luminance cells around the kick that stand out
+//                    of the water and are connected to it, and follows that body through a
+//                    missed kick for a few seconds (FourierTrackerParams body_*).
 //
 // Frames are 8-bit BGR (CV_8UC3) of any size at least 3 x 3 boxes; the caller keeps ownership.
 // A frame of another size than the previous one restarts the history.  Bad input never throws.
 // Not thread-safe: one detector or tracker per thread.  All image-sized or history-sized buffers
 // are made when the first frame of a size arrives; a frame then allocates nothing but the
-// detections vector's growth.
+// detections vector's and the tracker's body scratch vectors' growth.
 #ifndef DB_VISION_FOURIER_TRACKER_H
 #define DB_VISION_FOURIER_TRACKER_H
 
@@ -68,6 +71,9 @@ struct FourierParams {
 	double scene_factor = 8.0;     // tunable: ... and this x the 75th percentile of the boxes'
 	                               // at-rest kick-band amplitude (a moving camera makes the whole
 	                               // floor flicker; a diver must stand out of that)
+	int scene_rows = 0;            // tunable: > 0 = that 75th percentile over the box's own grid
+	                               // row +- scene_rows rows only (glare at the top of the view,
+	                               // a floor at the bottom); 0 = over the whole grid
 	double min_sub_ratio = 3.0;    // tunable: kick band / sub_hz amplitude (a passing edge or
 	                               // lane line is a transient: most of its energy is below the band)
 	double min_high_ratio = 2.0;   // tunable: kick band / mean amplitude at >= ratio_from_hz
@@ -152,7 +158,8 @@ public:
 	bool spectrum(int col, int row, int direction, FourierSpectrum &out) const;
 	// Image velocity of a direction, px/s.
 	cv::Point2f direction_velocity(int direction) const;
-	// The amplitude a box needed in the last frame: max(min_amplitude, scene_factor x P75).
+	// The amplitude a box needed in the last frame: max(min_amplitude, scene_factor x P75) over
+	// the whole grid (with scene_rows, each row band has its own level, not reported here).
 	double last_threshold() const;
 	// The scene's image shift measured from the previous frame to this one, px (0 when
 	// stabilise is off or the scene had too little texture), and the correlation peak (0..1).
@@ -160,6 +167,11 @@ public:
 	double last_shift_response() const;
 	// The factor this frame's luminance was scaled by (normalise_light), 1 when off.
 	double light_gain() const;
+	// This frame's luminance cells (the ~8 px cells the boxes are summed from, before the light
+	// gain): a CV_32F header over the detector's buffer (valid until the next process() or
+	// reset(); empty before a frame), the frame position of cell (0, 0)'s corner and the cell
+	// size, px.
+	cv::Mat cell_luminance(cv::Point &origin_px, cv::Size &cell_px) const;
 	// Arithmetic operations of the last process() after the luminance pass (recursion updates,
 	// window-end removals and spectrum evaluations): independent of λ by construction, counted
 	// where they happen.
@@ -183,8 +195,22 @@ struct FourierDistanceFit {
 	double b = -0.657;
 };
 
+// The tracker's detector settings: FourierParams with `stabilise` on, scene_factor 3 (the
+// camera follows the diver by turning; docs/fourier-tracker.md "Vehicle motion") and the scene
+// level per grid row +- 2 (scene_rows: glints at the top of the view).  A floor seen
+// at a slant then gives detections; the tracker does not take those up, since it starts a track
+// away from the init region only on a kick with a compact body beside it (body_required).
+inline FourierParams fourier_tracker_detector_params()
+{
+	FourierParams p;
+	p.stabilise = true;
+	p.scene_factor = 3;
+	p.scene_rows = 2;
+	return p;
+}
+
 struct FourierTrackerParams {
-	FourierParams detector;
+	FourierParams detector = fourier_tracker_detector_params();
 	// UKF (state: image position, px).
 	double process_forward_px = 6;  // tunable: s.d. per frame along the line to the image centre
 	double process_vertical_px = 4; // tunable: s.d. per frame, image vertical
@@ -204,13 +230,33 @@ struct FourierTrackerParams {
 	// with this confidence (the region is the diver; nothing has been measured yet), fading by
 	// 0.85 a frame after; 0 = report not found until the first detection.
 	double prior_confidence = 0.3;
-	// The reported centre is the body, not the fins: fins + body_lead_s x her image velocity
+	// Without body_extent, the body from her motion: fins + body_lead_s x her image velocity
 	// against the scene (half a diver's length over her speed, ~1.1 m / 0.45 m/s), at most
 	// max_body_offset_boxes; just after acquisition the init region's own offset, handed over
 	// with time constant init_offset_s.
 	double body_lead_s = 0;           // tunable; 0 = off (the default: see the doc, it hurt)
 	double max_body_offset_boxes = 4; // tunable
 	double init_offset_s = 0;         // tunable; 0 = off
+	// The body's extent (docs/fourier-tracker.md "The body, not the fins"): the cells (~8 px
+	// luminance means) around the kicking region that differ from the water's level (from the
+	// search window's rim) by more than body_contrast grey levels (and body_contrast_mads x the
+	// rim's spread) and are connected to the kicking region make up the diver, unless they reach
+	// the window's rim; the reported centre is their bounding box's centre (the fins' estimate +
+	// a smoothed offset), the reported box theirs.
+	bool body_extent = true;
+	bool body_required = true;        // starting a track away from the init region (none, or
+	                                  // after a loss) needs a kick with such a body beside it
+	double body_window_boxes = 3;     // tunable: the window reaches at least this many boxes
+	                                  // beyond the kicking region (else her expected length)
+	double body_contrast = 12;        // tunable: grey levels from the water's level
+	double body_contrast_mads = 3;    // tunable: ... and this x 1.4826 x the rim's median deviation
+	double body_smoothing = 0.35;     // tunable: EMA weight of each frame's body offset (her length: 0.1)
+	// Without a kick in the gate, the body found where the filter expects it updates the filter
+	// (s.d. body_follow_boxes), for at most body_follow_s since the last kick; 0 = off.
+	double body_follow_s = 3;         // tunable
+	double body_follow_boxes = 0.5;   // tunable
+	double body_max_growth = 1.6;     // tunable: a body longer than this x the expected length
+	                                  // (from the init region, then the bodies found) is not hers
 	double velocity_smoothing = 0.1;  // tunable: EMA weight of each update's velocity
 	double predict_with_velocity = 0; // tunable: share of that velocity in the UKF's prediction
 	FourierDistanceFit distance;    // see FourierDistanceFit

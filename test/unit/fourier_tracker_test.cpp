@@ -63,6 +63,21 @@ struct Sequence {
 	std::vector<sim::FrameTruth> truth;
 };
 
+// kFrames of scene s seen from a still camera 1.5 m deep, level, looking along +x.
+Sequence render_still(const sim::CameraModel &cam, const sim::Scene &s, unsigned seed)
+{
+	sim::Renderer r(cam, sim::World(), s, seed);
+	Sequence q;
+	for (int i = 0; i < kFrames; ++i) {
+		cv::Mat img;
+		sim::FrameTruth t;
+		r.render(i / cam.fps, pose_at(cam, 0, 0, -1.5, 0, 0), img, t);
+		q.frames.push_back(img);
+		q.truth.push_back(t);
+	}
+	return q;
+}
+
 // A diver 3 m ahead (chest 0.3 m left, 0.1 m below the camera) swimming straight away at
 // 0.2 m/s, seen from behind: her fins face the camera.  kick_deg 0 = gliding, same path.
 Sequence swim_away(double kick_deg, double start_m = 3.0)
@@ -79,16 +94,7 @@ Sequence swim_away(double kick_deg, double start_m = 3.0)
 	b.t_s = 10;
 	b.pos_m[0] = start_m + 2;
 	s.diver.path = {a, b};
-	sim::Renderer r(cam, sim::World(), s, 1);
-	Sequence q;
-	for (int i = 0; i < kFrames; ++i) {
-		cv::Mat img;
-		sim::FrameTruth t;
-		r.render(i / cam.fps, pose_at(cam, 0, 0, -1.5, 0, 0), img, t);
-		q.frames.push_back(img);
-		q.truth.push_back(t);
-	}
-	return q;
+	return render_still(cam, s, 1);
 }
 
 // No diver: the camera 0.8 m deep, pitched 57° down at the tiled floor, moving sideways across
@@ -458,4 +464,154 @@ TEST(FourierTracker, ReportsTheRegionDuringWarmUp)
 		EXPECT_LE(r.confidence, FourierTrackerParams().prior_confidence);
 		EXPECT_FALSE(none.track(q.frames[i]).found) << "frame " << i;
 	}
+}
+
+namespace {
+
+// A diver 4 m ahead swimming across the view from left to right at 0.3 m/s, kicking at 1.5 Hz,
+// facing her direction of travel: seen side-on, her fins are half her length (~0.9 m, ~100 px)
+// behind the centre of her box.  The camera is still.
+Sequence side_on()
+{
+	const sim::CameraModel cam = camera();
+	sim::Scene s;
+	s.diver.present = true;
+	sim::DiverWaypoint a, b;
+	a.pos_m[0] = 4.0;
+	a.pos_m[1] = 0.9;
+	a.pos_m[2] = -1.6;
+	b = a;
+	b.t_s = 10;
+	b.pos_m[1] = 0.9 - 3.0;
+	s.diver.path = {a, b};
+	return render_still(cam, s, 3);
+}
+
+double centre_error(const cv::Point2f &c, const sim::BoxTruth &t)
+{
+	return std::hypot(c.x - (t.x_px + t.w_px / 2), c.y - (t.y_px + t.h_px / 2));
+}
+
+} // namespace
+
+// (11) The body, not the fins (body_extent): a diver seen side-on, the tracker started on her
+// truth box.  From λ + 2 on, the reported centre is within 36 px (5 % of the frame width, half
+// the evaluation's tolerance) of her box's centre in at least 80 % of the frames, while the kick
+// detection nearest her (her fins) is on average more than 40 px from it, and the reported
+// centre's mean error is under 0.6 x the fins' (measured: 57 of 58 frames; 22 px against 52 px).
+TEST(FourierTracker, ReportsTheBodyOfASideOnDiver)
+{
+	const Sequence q = side_on();
+	const sim::BoxTruth &t0 = q.truth[0].diver;
+	ASSERT_TRUE(t0.visible);
+	FourierTracker tr;
+	std::string err;
+	ASSERT_TRUE(tr.init(q.frames[0], cv::Rect(int(t0.x_px), int(t0.y_px), int(t0.w_px), int(t0.h_px)), err)) << err;
+	int after = 0, ok = 0, with_det = 0;
+	double fins_err = 0, body_err = 0;
+	for (int i = 1; i < kFrames; ++i) {
+		const TrackResult r = tr.track(q.frames[i]);
+		if (i < kWarm + 2 || !q.truth[i].diver.visible)
+			continue;
+		++after;
+		const double e = centre_error(r.centre, q.truth[i].diver);
+		body_err += e;
+		ok += r.found && e <= 36;
+		double best = 1e9;
+		for (const FourierDetection &d : tr.detections())
+			best = std::min(best, centre_error(d.centre, q.truth[i].diver));
+		if (best < 1e9) {
+			fins_err += best;
+			++with_det;
+		}
+	}
+	ASSERT_GT(after, 40);
+	EXPECT_GE(ok, 0.8 * after) << ok << " of " << after << " within 36 px; mean error "
+	                           << body_err / after << " px";
+	ASSERT_GT(with_det, 0.5 * after);
+	EXPECT_GT(fins_err / with_det, 40) << "the kick (fins) should lie well behind her centre";
+	EXPECT_LT(body_err / after, 0.6 * fins_err / with_det) << "mean error, reported against fins";
+}
+
+// (12) The tracker's detector runs with stabilise and scene_factor 3, which sees the floor's
+// parallax under a translating camera (Fig. 9.7's frames) as kicks; the tracker, given no
+// region, does not take them up: no compact body lies beside them.  Found in at most 1 of the
+// 75 frames at each speed; not vacuous: its detector does report the floor at 0.6 m/s.
+TEST(FourierTracker, IgnoresLaneLinesUnderAMovingCamera)
+{
+	for (double v : {0.25, 0.6, 1.0}) {
+		const Sequence q = over_lanes(v);
+		FourierTracker tr;
+		std::string err;
+		ASSERT_TRUE(tr.init(q.frames[0], cv::Rect(), err)) << err;
+		int found = 0, detected = 0;
+		for (int i = 1; i < kFrames; ++i) {
+			found += tr.track(q.frames[i]).found;
+			detected += !tr.detections().empty();
+		}
+		EXPECT_LE(found, 1) << "camera at " << v << " m/s: frames found";
+		if (v == 0.6) {
+			EXPECT_GT(detected, 10) << "the tracker's detector should see the floor at 0.6 m/s";
+		}
+	}
+}
+
+
+// (13) Sun glints (scene_rows), on SYNTHETIC frames: the top 40 % of the view is covered with
+// small blobs flickering at 1.3-1.5 Hz in random phases (the surface-glare sequence's glints),
+// and a 'diver' below them oscillates at 1.5 Hz with less amplitude.  With the tracker's
+// detector settings (the scene level of the box's own rows +- 2) she is the best detection
+// within one box in at least 80 % of the frames after the warm-up; with the level of the whole
+// grid (scene_rows 0) the glare hides her (under 20 %): the test is not vacuous.
+TEST(FourierDetector, SceneLevelOfItsOwnRowsFindsADiverBelowTheGlare)
+{
+	const cv::Mat tex = water_texture(12);
+	std::mt19937 g(7);
+	std::uniform_real_distribution<double> u(0, 1);
+	struct Glint {
+		cv::Point c;
+		double hz, phase;
+	};
+	std::vector<Glint> glints;
+	for (int y = 16; y < 192; y += 24)
+		for (int x = 16; x < 720; x += 30)
+			glints.push_back({{x + int(8 * u(g)), y + int(6 * u(g))}, 1.3 + 0.2 * u(g), 2 * M_PI * u(g)});
+	const cv::Point diver(360, 330);
+	FourierParams rows = fourier_tracker_detector_params(), global = rows;
+	global.scene_rows = 0;
+	FourierDetector by_rows(rows), by_grid(global);
+	cv::RNG rng(21);
+	int after = 0, hit_rows = 0, hit_grid = 0;
+	for (int i = 0; i < kFrames; ++i) {
+		cv::Mat f = tex.clone();
+		auto blob = [&](cv::Point c, int half, double v) {
+			for (int y = std::max(0, c.y - 2 * half); y < std::min(f.rows, c.y + 2 * half); ++y)
+				for (int x = std::max(0, c.x - 2 * half); x < std::min(f.cols, c.x + 2 * half); ++x) {
+					const double d2 = double(x - c.x) * (x - c.x) + double(y - c.y) * (y - c.y);
+					const float w = float(v * std::exp(-d2 / (half * half)));
+					f.at<cv::Vec3f>(y, x) += cv::Vec3f(w, w, w);
+				}
+		};
+		for (const Glint &gl : glints)
+			blob(gl.c, 8, 40 * (0.5 + 0.5 * std::sin(2 * M_PI * gl.hz * i / 15.0 + gl.phase)));
+		blob(diver, 40, 6 * std::sin(2 * M_PI * 1.5 * i / 15.0));
+		cv::Mat noise(f.size(), CV_32FC3);
+		rng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(3));
+		f += noise;
+		cv::Mat frame;
+		f.convertTo(frame, CV_8UC3);
+		ASSERT_EQ(by_rows.process(frame), 0);
+		ASSERT_EQ(by_grid.process(frame), 0);
+		if (i < kWarm - 1)
+			continue;
+		++after;
+		auto on_her = [&](const FourierDetector &d) {
+			return !d.detections().empty() && std::abs(d.detections()[0].centre.x - diver.x) <= 40 &&
+			       std::abs(d.detections()[0].centre.y - diver.y) <= 32;
+		};
+		hit_rows += on_her(by_rows);
+		hit_grid += on_her(by_grid);
+	}
+	EXPECT_GE(hit_rows, 0.8 * after) << hit_rows << " of " << after << " with the rows' level";
+	EXPECT_LT(hit_grid, 0.2 * after) << hit_grid << " of " << after << " with the grid's level";
 }
