@@ -360,7 +360,6 @@ bool follow_tracker_whole(const std::string &name)
 }
 
 namespace {
-constexpr double kAimMaxBoxFrac = 0.3; // tunable: a body round the fins covering more of the frame is the background (0.6 let the floor in)
 constexpr double kAimOffsetGain = 0.3; // tunable: the body's offset from the fins moves this fraction toward each frame's
 constexpr double kBodyK = 3.5;        // tunable: a body pixel differs from its row's water by this x the water's s.d. ...
 constexpr double kBodyMinDiff = 18;   // tunable: ... and by at least this (0..255, any channel)
@@ -369,21 +368,24 @@ constexpr double kBodyWindow = 1.5;     // tunable: the body is looked for withi
 constexpr double kBodyMaxWinFrac = 0.8; // tunable: a body filling more of that window is the water, not told apart
 } // namespace
 
-bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body, std::string &why, double max_frame_frac,
-		       double window)
+bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body, std::string &why)
 {
 	const int W = bgr.cols, H = bgr.rows;
 	// A window about the patch (the diver round the fins), its water modelled row by row from the
 	// window's left and right edges: local, because the water and the pool floor change colour
 	// across the view with range (a frame-wide model took the near floor for the diver).
-	const int g = int(std::lround(window * std::max(patch.width, patch.height)));
+	const int g = int(std::lround(kBodyWindow * std::max(patch.width, patch.height)));
 	const cv::Rect win = cv::Rect(patch.x - g, patch.y - g, patch.width + 2 * g, patch.height + 2 * g) & cv::Rect(0, 0, W, H);
 	if (patch.area() <= 0 || win.width < 8 || win.height < 2) {
 		why = "the patch is outside the frame or too small to look round";
 		return false;
 	}
+	// The mask covers the window and a closing's width round it (nothing outside is foreground, so
+	// the closing and the components come out as over the whole frame), in its own coordinates.
+	const int k = std::max(3, int(std::lround(kBodyJoinFrac * W)) | 1);
+	const cv::Rect pad = cv::Rect(win.x - k, win.y - k, win.width + 2 * k, win.height + 2 * k) & cv::Rect(0, 0, W, H);
 	const int side = std::max(2, win.width / 10);
-	cv::Mat fg(H, W, CV_8U, cv::Scalar(0));
+	cv::Mat fg(pad.size(), CV_8U, cv::Scalar(0));
 	for (int y = win.y; y < win.y + win.height; y++) {
 		const cv::Vec3b *row = bgr.ptr<cv::Vec3b>(y);
 		double sum[3] = {}, sq[3] = {};
@@ -401,7 +403,7 @@ bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body
 			const double sd = std::sqrt(std::max(0.0, sq[c] / n - mean[c] * mean[c]));
 			lim[c] = std::max(kBodyMinDiff, kBodyK * sd);
 		}
-		uint8_t *f = fg.ptr<uint8_t>(y);
+		uint8_t *f = fg.ptr<uint8_t>(y - pad.y) - pad.x;
 		for (int x = win.x + side; x < win.x + win.width - side; x++)
 			for (int c = 0; c < 3; c++)
 				if (std::fabs(row[x][c] - mean[c]) > lim[c]) {
@@ -409,20 +411,19 @@ bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body
 					break;
 				}
 	}
-	fg(patch & cv::Rect(0, 0, W, H)).setTo(255); // the patch is the diver's, whatever its contrast
-	const int k = std::max(3, int(std::lround(kBodyJoinFrac * W)) | 1);
+	fg((patch & pad) - pad.tl()).setTo(255); // the patch is the diver's, whatever its contrast
 	cv::morphologyEx(fg, fg, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k}));
 	cv::Mat labels, stats, centroids;
 	cv::connectedComponentsWithStats(fg, labels, stats, centroids, 8, CV_32S);
-	const cv::Point pc(patch.x + patch.width / 2, patch.y + patch.height / 2);
-	const int id = labels.at<int>(std::clamp(pc.y, 0, H - 1), std::clamp(pc.x, 0, W - 1));
+	const cv::Point pc(patch.x + patch.width / 2 - pad.x, patch.y + patch.height / 2 - pad.y);
+	const int id = labels.at<int>(std::clamp(pc.y, 0, pad.height - 1), std::clamp(pc.x, 0, pad.width - 1));
 	if (id <= 0) {
 		why = "the diver's body could not be told from the water";
 		return false;
 	}
-	const cv::Rect b(stats.at<int>(id, cv::CC_STAT_LEFT), stats.at<int>(id, cv::CC_STAT_TOP), stats.at<int>(id, cv::CC_STAT_WIDTH),
-			 stats.at<int>(id, cv::CC_STAT_HEIGHT));
-	if (b.area() > max_frame_frac * W * H || b.area() > kBodyMaxWinFrac * win.area()) {
+	const cv::Rect b(pad.x + stats.at<int>(id, cv::CC_STAT_LEFT), pad.y + stats.at<int>(id, cv::CC_STAT_TOP),
+			 stats.at<int>(id, cv::CC_STAT_WIDTH), stats.at<int>(id, cv::CC_STAT_HEIGHT));
+	if (b.area() > kTuneMaxBoxFrac * W * H || b.area() > kBodyMaxWinFrac * win.area()) {
 		why = strfmt("what stands out round the colour patch is the background (%dx%d at %d,%d)", b.width, b.height, b.x, b.y);
 		return false;
 	}
@@ -433,7 +434,7 @@ bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body
 bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why, cv::Rect *body)
 {
 	cv::Rect patch, inner, b;
-	if (!pick_patch(bgr, p, patch, inner, why) || !follow_body_round(bgr, patch, b, why, kTuneMaxBoxFrac, kBodyWindow))
+	if (!pick_patch(bgr, p, patch, inner, why) || !follow_body_round(bgr, patch, b, why))
 		return false;
 	region = cv::Rect(b.x + b.width / 4, b.y + b.height / 4, std::max(2, b.width / 2), std::max(2, b.height / 2)) &
 		 cv::Rect(0, 0, bgr.cols, bgr.rows);
@@ -617,7 +618,7 @@ void FollowTracker::on_frame(const cv::Mat &bgr, double t_s)
 		if (!r.found)
 			m.have_off = false; // found again, she may have turned: the offset is learned afresh
 		if (r.found && m.aim_body()) {
-			if (follow_body_round(*img, cv::Rect(r.box) & cv::Rect(0, 0, img->cols, img->rows), body, why, kAimMaxBoxFrac, kBodyWindow)) {
+			if (follow_body_round(*img, cv::Rect(r.box) & cv::Rect(0, 0, img->cols, img->rows), body, why)) {
 				const float k = float(1.0 / m.p.scale);
 				m.aim = cv::Rect2f(body.x * k, body.y * k, body.width * k, body.height * k);
 				m.aimed = true;

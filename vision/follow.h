@@ -160,13 +160,12 @@ bool follow_pick_target(const cv::Mat &bgr, const FollowParams &p, cv::Rect &reg
 bool follow_pick_body(const cv::Mat &bgr, const FollowParams &p, cv::Rect &region, std::string &why,
 		      cv::Rect *body = nullptr);
 // The diver's body round a patch known to be hers (the fins, the tracked box): the pixels
-// within window x the patch's larger side of it that stand out from their row's water (modelled
-// on that window's left and right edges), joined by a closing, and the component holding the
-// patch's centre.  false with why when there is none or it is the background (more than
-// max_frame_frac of the frame or 0.8 of that window).  TUNETRACKER and the servo's aim use window
-// 1.5.
-bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body, std::string &why,
-		       double max_frame_frac, double window);
+// within 1.5x the patch's larger side of it that stand out from their row's water (modelled on
+// that window's left and right edges), joined by a closing, and the component holding the
+// patch's centre.  false with why when there is none or it is the background (more than 0.3 of
+// the frame or 0.8 of that window; letting the servo's aim take up to 0.6 let the floor in).
+// TUNETRACKER's body pick and the servo's aim (FollowParams::aim) both use it.
+bool follow_body_round(const cv::Mat &bgr, const cv::Rect &patch, cv::Rect &body, std::string &why);
 
 } // namespace db::vision
 
